@@ -1,0 +1,58 @@
+//! `soot`: the command-line front end. Parses flags, resolves them into
+//! validated library configurations, runs, and reports. Only this crate prints.
+
+mod analyze;
+mod generate;
+mod output;
+mod restructure;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Discrete-element simulator of soot-aggregate mechanics.
+#[derive(Parser)]
+#[command(name = "soot", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Generate fractal aggregates by tunable aggregation (Df, kf).
+    Generate(generate::Args),
+    /// Deposit an aggregate on a substrate (not implemented yet).
+    Deposit,
+    /// Indent a deposited aggregate with an AFM tip (not implemented yet).
+    Indent,
+    /// Restructure an aggregate by capillary forces (paper section 3.2).
+    Restructure(Box<restructure::Args>),
+    /// Coordination number, convexity and fractal parameters of aggregates.
+    Analyze(analyze::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version on stdout with exit 0, usage errors with exit 2.
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let result = match cli.command {
+        Command::Generate(a) => generate::run(a),
+        Command::Deposit | Command::Indent => Err(output::CliError::usage(
+            "this scene is not implemented yet; available: generate, restructure, analyze",
+        )),
+        Command::Restructure(a) => restructure::run(*a),
+        Command::Analyze(a) => analyze::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
