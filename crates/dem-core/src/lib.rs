@@ -1,1 +1,32 @@
-//! placeholder
+//! Core of the soot-aggregate DEM: particle state (struct of arrays), the
+//! cell-binned Verlet neighbour list, sparse per-pair history, persistent bond
+//! lists, the force-model traits and the time integrators.
+//!
+//! A [`Scene`] composes force models as trait objects (`Vec<Box<dyn PairModel>>`).
+//! Each step the core computes the shared pair geometry once into a
+//! [`PairBatch`] and calls every model once over the whole batch; a scene pays
+//! only for the models it holds.
+#![warn(missing_docs)]
+
+pub mod batch;
+pub mod bonds;
+pub mod error;
+pub mod history;
+pub mod integrator;
+pub mod model;
+pub mod neighbor;
+pub mod particles;
+pub mod scene;
+
+pub use batch::PairBatch;
+pub use bonds::BondList;
+pub use error::{CoreError, StepError};
+pub use history::PairHistory;
+pub use integrator::{Integrator, SemiImplicitEuler, VelocityVerlet};
+pub use model::{ForceAccum, HistoryMut, HistoryRef, PairModel, PairSource, Stiffness};
+pub use neighbor::NeighborList;
+pub use particles::{Inertia, Particles};
+pub use scene::{EnergyReport, Quadrature, Scene, SceneState};
+
+/// Re-exported vector type used throughout (metres, m/s, rad/s, N, N m).
+pub type Vec3 = nalgebra::Vector3<f64>;

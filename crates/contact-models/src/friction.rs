@@ -1,0 +1,206 @@
+//! Frictional (non-bonded) contact after Luding (2008), paper section 2.1.3, Eqs. 13-17.
+
+use crate::kernels::{apply_pair, coulomb_spring, coulomb_spring_scalar, kinematics, rotate_spring};
+use crate::{check, ParamError};
+use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Contact coefficients (TOML section `[friction]`). `mu_*` are static
+/// friction coefficients, `phi_*` the dynamic/static ratio (mu_d = phi mu_s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrictionParams {
+    /// Normal stiffness, N/m.
+    pub k_n: f64,
+    /// Normal damping, kg/s.
+    pub gamma_n: f64,
+    /// Tangential stiffness, N/m.
+    pub k_t: f64,
+    /// Tangential damping, kg/s.
+    pub gamma_t: f64,
+    /// Static sliding friction coefficient.
+    pub mu_t: f64,
+    /// Dynamic/static ratio for sliding.
+    pub phi_t: f64,
+    /// Rolling stiffness, N/m.
+    pub k_r: f64,
+    /// Rolling damping, kg/s.
+    pub gamma_r: f64,
+    /// Static rolling friction coefficient.
+    pub mu_r: f64,
+    /// Dynamic/static ratio for rolling.
+    pub phi_r: f64,
+    /// Torsion stiffness, N/m.
+    pub k_o: f64,
+    /// Torsion damping, kg/s.
+    pub gamma_o: f64,
+    /// Static torsion friction coefficient.
+    pub mu_o: f64,
+    /// Dynamic/static ratio for torsion.
+    pub phi_o: f64,
+}
+
+impl Default for FrictionParams {
+    /// The paper's values (Figure 3; `parameters.toml` `[friction]`).
+    fn default() -> Self {
+        Self {
+            k_n: 1e4,
+            gamma_n: 5e-9,
+            k_t: 1e4,
+            gamma_t: 1e-9,
+            mu_t: 1.0,
+            phi_t: 1.0,
+            k_r: 1e4,
+            gamma_r: 2.5e-10,
+            mu_r: 0.1,
+            phi_r: 1.0,
+            k_o: 1e4,
+            gamma_o: 2.5e-10,
+            mu_o: 0.1,
+            phi_o: 1.0,
+        }
+    }
+}
+
+impl FrictionParams {
+    /// The same contact with every dashpot removed.
+    pub fn undamped(mut self) -> Self {
+        self.gamma_n = 0.0;
+        self.gamma_t = 0.0;
+        self.gamma_r = 0.0;
+        self.gamma_o = 0.0;
+        self
+    }
+}
+
+/// Dissipation of a capped spring: while static, its dashpot's power; while
+/// slipping, the work the applied force extracted from the particles over
+/// the step minus the energy the spring kept (`new2`, `old2`: squared spring
+/// lengths after and before the step).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn spring_loss(power: &mut f64, loss: &mut f64, slip: bool, f_dot_rate: f64, eta_rate2: f64, k: f64, new2: f64, old2: f64, dt: f64) {
+    if slip {
+        *loss += f_dot_rate * dt - 0.5 * k * (new2 - old2);
+    } else {
+        *power += eta_rate2;
+    }
+}
+
+/// History values per contact: tangential (3), rolling (3), torsion (1).
+pub const FRICTION_HISTORY: usize = 7;
+
+/// Luding's frictional contact: active only while two unbonded particles
+/// overlap and the normal force is repulsive; each of the tangential, rolling
+/// and torsion springs switches between static and dynamic friction with its
+/// own coefficients. The springs are reset when the contact is lost.
+#[derive(Debug, Clone)]
+pub struct LudingFriction {
+    p: FrictionParams,
+}
+
+impl LudingFriction {
+    /// Validate: stiffnesses > 0, dampings and static coefficients >= 0,
+    /// dynamic ratios in [0, 1] (dynamic friction cannot exceed static).
+    pub fn new(p: FrictionParams) -> Result<Self, ParamError> {
+        check("friction.k_n", p.k_n, 0.0, true)?;
+        check("friction.k_t", p.k_t, 0.0, true)?;
+        check("friction.k_r", p.k_r, 0.0, true)?;
+        check("friction.k_o", p.k_o, 0.0, true)?;
+        check("friction.gamma_n", p.gamma_n, 0.0, false)?;
+        check("friction.gamma_t", p.gamma_t, 0.0, false)?;
+        check("friction.gamma_r", p.gamma_r, 0.0, false)?;
+        check("friction.gamma_o", p.gamma_o, 0.0, false)?;
+        check("friction.mu_t", p.mu_t, 0.0, false)?;
+        check("friction.mu_r", p.mu_r, 0.0, false)?;
+        check("friction.mu_o", p.mu_o, 0.0, false)?;
+        for (name, v) in [("friction.phi_t", p.phi_t), ("friction.phi_r", p.phi_r), ("friction.phi_o", p.phi_o)] {
+            check(name, v, 0.0, false)?;
+            if v > 1.0 {
+                return Err(ParamError { name, value: v, reason: "must be <= 1 (dynamic friction cannot exceed static)".into() });
+            }
+        }
+        Ok(Self { p })
+    }
+
+    /// The coefficients.
+    pub fn params(&self) -> &FrictionParams {
+        &self.p
+    }
+}
+
+impl PairModel for LudingFriction {
+    fn name(&self) -> &'static str {
+        "friction"
+    }
+    fn source(&self) -> PairSource {
+        PairSource::Neighbours
+    }
+    fn range(&self, r_max: f64) -> f64 {
+        2.0 * r_max
+    }
+    fn history_len(&self) -> usize {
+        FRICTION_HISTORY
+    }
+    fn history_gap(&self) -> Option<f64> {
+        Some(0.0)
+    }
+    fn history_energy(&self, h: &[f64]) -> f64 {
+        let c = &self.p;
+        0.5 * (c.k_t * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]) + c.k_r * (h[3] * h[3] + h[4] * h[4] + h[5] * h[5]) + c.k_o * h[6] * h[6])
+    }
+    fn stiffness(&self) -> Stiffness {
+        Stiffness { normal: self.p.k_n, tangential: self.p.k_t, rolling: self.p.k_r, torsion: self.p.k_o }
+    }
+
+    fn accumulate(&self, b: &PairBatch, p: &Particles, mut hist: HistoryMut<'_>, out: &mut ForceAccum, dt: f64) {
+        let c = &self.p;
+        let (mut power, mut slip_loss) = (0.0, 0.0);
+        for e in 0..b.len() {
+            if b.bonded[e] || b.gap[e] >= 0.0 {
+                continue;
+            }
+            let (i, j) = (b.i[e] as usize, b.j[e] as usize);
+            let n = &b.n[e];
+            let k = kinematics(n, b.gap[e], p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
+            let kd = kinematics(n, b.gap[e], p.radius[i], p.radius[j], &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
+            let h = hist.record(b.slot[e], FRICTION_HISTORY);
+            // Normal: repulsive spring-dashpot on the overlap, never attractive.
+            let ov = -b.gap[e];
+            let ov_rate = -kd.normal_rate(n);
+            let f_el = c.k_n * ov;
+            let f_n = (f_el + c.gamma_n * ov_rate).max(0.0);
+            power += (f_n - f_el) * ov_rate;
+            // Tangential, rolling, torsion: test force, then static or dynamic (Eqs. 13-17).
+            // Springs advance with the drift velocities; dashpots use the predicted ones.
+            let vt = kd.tangential_rate(n);
+            let old_t = rotate_spring(&Vec3::new(h[0], h[1], h[2]), n);
+            let (f_t, xt, slip_t) = coulomb_spring(old_t + k.tangential_rate(n) * dt, &vt, c.k_t, c.gamma_t, c.mu_t * f_n, c.phi_t * c.mu_t * f_n);
+            spring_loss(&mut power, &mut slip_loss, slip_t, f_t.dot(&vt), c.gamma_t * vt.norm_squared(), c.k_t, xt.norm_squared(), old_t.norm_squared(), dt);
+            let vr = kd.rolling_rate(n);
+            let old_r = rotate_spring(&Vec3::new(h[3], h[4], h[5]), n);
+            let (f_r, xr, slip_r) = coulomb_spring(old_r + k.rolling_rate(n) * dt, &vr, c.k_r, c.gamma_r, c.mu_r * f_n, c.phi_r * c.mu_r * f_n);
+            spring_loss(&mut power, &mut slip_loss, slip_r, f_r.dot(&vr), c.gamma_r * vr.norm_squared(), c.k_r, xr.norm_squared(), old_r.norm_squared(), dt);
+            let vo = kd.torsion_rate(n);
+            let (f_o, xo, slip_o) = coulomb_spring_scalar(h[6] + k.torsion_rate(n) * dt, vo, c.k_o, c.gamma_o, c.mu_o * f_n, c.phi_o * c.mu_o * f_n);
+            spring_loss(&mut power, &mut slip_loss, slip_o, f_o * vo, c.gamma_o * vo * vo, c.k_o, xo * xo, h[6] * h[6], dt);
+            h.copy_from_slice(&[xt.x, xt.y, xt.z, xr.x, xr.y, xr.z, xo]);
+            apply_pair(out, i, j, n, &k, &(n * -f_n), &f_t, &f_r, f_o);
+        }
+        out.power += power;
+        out.dissipated += slip_loss;
+    }
+
+    fn stored_energy(&self, b: &PairBatch, _p: &Particles, hist: HistoryRef<'_>) -> f64 {
+        let c = &self.p;
+        let mut e_sum = 0.0;
+        for e in 0..b.len() {
+            if b.bonded[e] || b.gap[e] >= 0.0 {
+                continue;
+            }
+            let ov = -b.gap[e];
+            e_sum += 0.5 * c.k_n * ov * ov + self.history_energy(hist.record(b.slot[e], FRICTION_HISTORY));
+        }
+        e_sum
+    }
+}

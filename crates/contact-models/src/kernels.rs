@@ -1,0 +1,271 @@
+//! Pure force laws and spring mechanics shared by the models (paper
+//! section 2.1). Scalars and vectors in, forces out; no storage.
+
+use dem_core::{ForceAccum, Vec3};
+
+/// Contact-point kinematics of a pair (Eqs. 4-11, with n from i to j).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    /// Lever arm of i to the contact point, a_i = r_i + gap/2 (Eq. 5), m.
+    pub a_i: f64,
+    /// Lever arm of j, a_j = r_j + gap/2, m. a_i + a_j equals the centre distance.
+    pub a_j: f64,
+    /// Rolling lever 2 a_i a_j / (a_i + a_j) (= a of Eq. 5 for equal radii), m.
+    pub a_roll: f64,
+    /// Torsion lever 2 r_i r_j / (r_i + r_j) (= r for equal radii), m.
+    pub r_tors: f64,
+    /// Velocity of j's contact point relative to i's, m/s.
+    pub v: Vec3,
+    /// Relative angular velocity w_j - w_i (Eq. 9), rad/s.
+    pub w: Vec3,
+}
+
+/// Kinematics of the pair (i, j) with unit normal `n` from i to j and surface gap `gap`.
+///
+/// Contact point c = x_i + a_i n = x_j - a_j n; its velocity as a point of
+/// i is v_i + w_i x a_i n and as a point of j is v_j - w_j x a_j n. Their
+/// difference is zero for any rigid motion of the pair (a_i + a_j = |x_j - x_i|)
+/// and for rolling without slip.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn kinematics(n: &Vec3, gap: f64, r_i: f64, r_j: f64, v_i: &Vec3, v_j: &Vec3, w_i: &Vec3, w_j: &Vec3) -> Kinematics {
+    let a_i = r_i + 0.5 * gap;
+    let a_j = r_j + 0.5 * gap;
+    let v = v_j - v_i - (w_i * a_i + w_j * a_j).cross(n);
+    Kinematics { a_i, a_j, a_roll: 2.0 * a_i * a_j / (a_i + a_j), r_tors: 2.0 * r_i * r_j / (r_i + r_j), v, w: w_j - w_i }
+}
+
+impl Kinematics {
+    /// Normal rate of separation (v . n), m/s (Eq. 7).
+    #[inline]
+    pub fn normal_rate(&self, n: &Vec3) -> f64 {
+        self.v.dot(n)
+    }
+    /// Tangential spring rate, the tangential slip velocity (Eq. 8), m/s.
+    #[inline]
+    pub fn tangential_rate(&self, n: &Vec3) -> Vec3 {
+        self.v - n * self.v.dot(n)
+    }
+    /// Rolling spring rate, w_r x a n = a (w x n) (Eq. 11 and section 2.1.1), m/s.
+    #[inline]
+    pub fn rolling_rate(&self, n: &Vec3) -> Vec3 {
+        self.w.cross(n) * self.a_roll
+    }
+    /// Torsion spring rate along n, r (w . n) (Eq. 10), m/s.
+    #[inline]
+    pub fn torsion_rate(&self, n: &Vec3) -> f64 {
+        self.r_tors * self.w.dot(n)
+    }
+}
+
+/// Step 2 of section 2.1.1: rotate a spring onto the plane normal to `n`
+/// and rescale it to its previous magnitude. A spring exactly along `n`
+/// (impossible for small steps) is laid along a fixed tangent direction.
+#[inline]
+pub fn rotate_spring(xi: &Vec3, n: &Vec3) -> Vec3 {
+    let m2 = xi.norm_squared();
+    if m2 == 0.0 {
+        return Vec3::zeros();
+    }
+    let t = xi - n * xi.dot(n);
+    let t2 = t.norm_squared();
+    if t2 > 1e-24 * m2 {
+        t * (m2 / t2).sqrt()
+    } else {
+        let axis = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+        n.cross(&axis).normalize() * m2.sqrt()
+    }
+}
+
+/// A spring-dashpot with a Coulomb cap (Luding; paper Eqs. 12-17), in the
+/// force-on-i convention f = k xi + eta rate.
+///
+/// `xi` is the spring after rotation and increment. Static when the test
+/// force `f0 = k xi + eta rate` satisfies |f0| <= `limit_static` (Eq. 13);
+/// otherwise (Eq. 14) the force is `limit_dynamic` along f0 and the spring is
+/// reset so that k xi' + eta rate equals it (Eq. 17 in this sign convention).
+/// Returns (force, stored spring, slipped).
+#[inline]
+pub fn coulomb_spring(xi: Vec3, rate: &Vec3, k: f64, eta: f64, limit_static: f64, limit_dynamic: f64) -> (Vec3, Vec3, bool) {
+    let f0 = xi * k + rate * eta;
+    let m2 = f0.norm_squared();
+    if m2 <= limit_static * limit_static {
+        (f0, xi, false)
+    } else {
+        let f = f0 * (limit_dynamic / m2.sqrt());
+        (f, (f - rate * eta) / k, true)
+    }
+}
+
+/// Scalar version of [`coulomb_spring`] for the torsion spring along n.
+#[inline]
+pub fn coulomb_spring_scalar(xi: f64, rate: f64, k: f64, eta: f64, limit_static: f64, limit_dynamic: f64) -> (f64, f64, bool) {
+    let f0 = k * xi + eta * rate;
+    if f0.abs() <= limit_static {
+        (f0, xi, false)
+    } else {
+        let f = limit_dynamic.copysign(f0);
+        (f, (f - eta * rate) / k, true)
+    }
+}
+
+/// Apply a pair's forces: `f` (force on i, at its centre for the normal part,
+/// `f_t` at the contact point) and quasi-forces `f_r` (rolling) and `f_o`
+/// (torsion, along n) that only produce torques. j receives the opposites,
+/// with torques that conserve angular momentum about any point.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn apply_pair(out: &mut ForceAccum, i: usize, j: usize, n: &Vec3, k: &Kinematics, f_normal: &Vec3, f_t: &Vec3, f_r: &Vec3, f_o: f64) {
+    let f = f_normal + f_t;
+    out.force[i] += f;
+    out.force[j] -= f;
+    let nt = n.cross(f_t);
+    let nr = n.cross(f_r) * k.a_roll;
+    let no = n * (k.r_tors * f_o);
+    out.torque[i] += nt * k.a_i + nr + no;
+    out.torque[j] += nt * k.a_j - nr - no;
+}
+
+/// Hamaker sphere-sphere potential (Eq. 18) at surface gap `gap >= 0`, J.
+#[inline]
+pub fn hamaker_potential_raw(a: f64, r1: f64, r2: f64, gap: f64) -> f64 {
+    let p = gap * (2.0 * r1 + 2.0 * r2 + gap);
+    let q = (2.0 * r1 + gap) * (2.0 * r2 + gap);
+    let rr = 2.0 * r1 * r2;
+    -a / 6.0 * (rr / p + rr / q + (p / q).ln())
+}
+
+/// dU/dgap of Eq. 18 (positive: attraction), N. With P = gap (2r1 + 2r2 + gap)
+/// and Q = (2r1 + gap)(2r2 + gap), dP/dgap = dQ/dgap = 2R (R the centre
+/// distance), so dU/dgap = -(A R / 3) [1/P - 1/Q - 2 r1 r2 (1/P^2 + 1/Q^2)];
+/// for equal radii this is minus the bracket of Eq. 20.
+#[inline]
+pub fn hamaker_force_raw(a: f64, r1: f64, r2: f64, gap: f64) -> f64 {
+    let p = gap * (2.0 * r1 + 2.0 * r2 + gap);
+    let q = (2.0 * r1 + gap) * (2.0 * r2 + gap);
+    let rr = 2.0 * r1 * r2;
+    let r = r1 + r2 + gap;
+    let (ip, iq) = (1.0 / p, 1.0 / q);
+    -(a * r / 3.0) * (ip - iq - rr * (ip * ip + iq * iq))
+}
+
+/// Attractive van der Waals force magnitude with saturation: the gap is
+/// clamped to `h0` below `h0` (section 2.1.4), N.
+#[inline]
+pub fn hamaker_force(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
+    hamaker_force_raw(a, r1, r2, gap.max(h0))
+}
+
+/// Potential consistent with [`hamaker_force`]: Eq. 18 above `h0`, its
+/// linear continuation (constant force) below, J.
+#[inline]
+pub fn hamaker_potential(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
+    if gap >= h0 {
+        hamaker_potential_raw(a, r1, r2, gap)
+    } else {
+        hamaker_potential_raw(a, r1, r2, h0) - hamaker_force_raw(a, r1, r2, h0) * (h0 - gap)
+    }
+}
+
+/// Capillary attraction (Eq. 23): psi/2 (1 - tanh(kappa (d - d_cutoff))) at
+/// centre distance `d`, N. Written as psi / (1 + exp(2 kappa (d - d_cutoff))),
+/// which is the same function without overflow.
+#[inline]
+pub fn capillary_force(psi: f64, kappa: f64, d_cutoff: f64, d: f64) -> f64 {
+    psi / (1.0 + (2.0 * kappa * (d - d_cutoff)).exp())
+}
+
+/// ln cosh(y) without overflow.
+#[inline]
+fn ln_cosh(y: f64) -> f64 {
+    let y = y.abs();
+    y + (-2.0 * y).exp().ln_1p() - std::f64::consts::LN_2
+}
+
+/// Capillary potential, zero at the truncation distance `range`:
+/// U(d) = -(psi/2) [G(range) - G(d)] with G(s) = s - ln cosh(kappa (s - d_cutoff)) / kappa, J.
+#[inline]
+pub fn capillary_potential(psi: f64, kappa: f64, d_cutoff: f64, range: f64, d: f64) -> f64 {
+    if d >= range {
+        return 0.0;
+    }
+    let g = |s: f64| s - ln_cosh(kappa * (s - d_cutoff)) / kappa;
+    -0.5 * psi * (g(range) - g(d))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hamaker_force_is_minus_gradient_of_potential() {
+        let (a, r1, r2) = (1e-19, 14e-9, 9e-9);
+        for &g in &[0.3e-9, 1e-9, 5e-9, 20e-9] {
+            let h = g * 1e-5;
+            let num = (hamaker_potential_raw(a, r1, r2, g + h) - hamaker_potential_raw(a, r1, r2, g - h)) / (2.0 * h);
+            let f = hamaker_force_raw(a, r1, r2, g);
+            assert!((num - f).abs() <= 1e-6 * f.abs(), "gap {g}: {num} vs {f}");
+        }
+    }
+
+    #[test]
+    fn hamaker_equal_radii_matches_eq20() {
+        let (a, r) = (1e-19, 14e-9);
+        for &d in &[1e-9, 3e-9, 14e-9] {
+            let eq20 = -a / 6.0
+                * ((4.0 * r + 2.0 * d) / ((4.0 * r + d) * d)
+                    - 2.0 / (2.0 * r + d)
+                    - 4.0 * r * r / (2.0 * r + d).powi(3)
+                    - 2.0 * r * r * (4.0 * r + 2.0 * d) / ((4.0 * r + d).powi(2) * d * d));
+            let f = hamaker_force_raw(a, r, r, d);
+            assert!((f + eq20).abs() <= 1e-12 * f.abs(), "{f} vs {eq20}");
+            // Derjaguin limit A r / (12 d^2) for d << r, within O(d/r).
+            if d < 2e-9 {
+                assert!((f / (a * r / (12.0 * d * d)) - 1.0).abs() < 2.0 * d / r);
+            }
+        }
+    }
+
+    #[test]
+    fn capillary_matches_eq23_and_its_potential() {
+        let (psi, dc) = (1e-9, 56e-9);
+        let kappa = 10.0 / dc;
+        for &d in &[20e-9, 50e-9, 56e-9, 60e-9, 68e-9] {
+            let eq23 = 0.5 * psi * (1.0 - (kappa * (d - dc)).tanh());
+            assert!((capillary_force(psi, kappa, dc, d) - eq23).abs() <= 1e-15 * psi);
+            let h = 1e-14;
+            let num = -(capillary_potential(psi, kappa, dc, 70e-9, d + h) - capillary_potential(psi, kappa, dc, 70e-9, d - h)) / (2.0 * h);
+            assert!((num + capillary_force(psi, kappa, dc, d)).abs() <= 1e-6 * psi, "d {d}");
+        }
+        assert_eq!(capillary_force(psi, kappa, dc, 1.0), 0.0);
+    }
+
+    #[test]
+    fn rigid_motion_has_no_slip_and_no_spring_rates() {
+        let (ri, rj) = (14e-9, 10e-9);
+        let xi = Vec3::new(1e-9, -2e-9, 3e-9);
+        let dirn = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let d = ri + rj + 0.2e-9;
+        let xj = xi + dirn * d;
+        let (vc, w) = (Vec3::new(2.0, -1.0, 0.5), Vec3::new(3e8, -1e8, 2e8));
+        let vi = vc + w.cross(&xi);
+        let vj = vc + w.cross(&xj);
+        let k = kinematics(&dirn, d - ri - rj, ri, rj, &vi, &vj, &w, &w);
+        let scale = w.norm() * d;
+        assert!(k.v.norm() < 1e-12 * scale, "{:?}", k.v);
+        assert!(k.rolling_rate(&dirn).norm() == 0.0 && k.torsion_rate(&dirn) == 0.0);
+    }
+
+    #[test]
+    fn rolling_without_slip_has_zero_tangential_rate() {
+        // j rolls on a fixed i: contact point of j at rest, j spins about the contact.
+        let r = 14e-9;
+        let n = Vec3::z();
+        let wj = Vec3::new(0.0, 5e8, 0.0);
+        // velocity of j's centre = w_j x (x_j - c) = w_j x (r n)
+        let vj = wj.cross(&(n * r));
+        let k = kinematics(&n, 0.0, r, r, &Vec3::zeros(), &vj, &Vec3::zeros(), &wj);
+        assert!(k.tangential_rate(&n).norm() < 1e-15 * vj.norm());
+        assert!(k.rolling_rate(&n).norm() > 0.0, "rolling is resisted by the rolling spring");
+    }
+}

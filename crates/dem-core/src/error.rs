@@ -1,0 +1,79 @@
+//! Typed errors of the core.
+
+use thiserror::Error;
+
+/// Invalid input when building particles, lists or scenes.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum CoreError {
+    /// A per-particle quantity is not finite or out of its range.
+    #[error("particle {index}: {quantity} = {value} is invalid ({reason})")]
+    BadParticle {
+        /// Particle index.
+        index: usize,
+        /// Name of the quantity (position, radius, ...).
+        quantity: &'static str,
+        /// Offending value (first bad component for vectors).
+        value: f64,
+        /// Why it is rejected.
+        reason: &'static str,
+    },
+    /// A scalar parameter is not finite or out of its range.
+    #[error("{name} = {value} is invalid: {reason}")]
+    BadParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+        /// Why it is rejected.
+        reason: &'static str,
+    },
+    /// The Verlet radius does not cover a model's interaction range plus a skin.
+    #[error("Verlet radius {verlet:e} m does not cover the range {range:e} m of model `{model}`: raise the Verlet radius above the largest model range")]
+    VerletTooShort {
+        /// Verlet radius (centre distance, m).
+        verlet: f64,
+        /// Model whose range is not covered.
+        model: &'static str,
+        /// The model's range (centre distance, m).
+        range: f64,
+    },
+    /// Array lengths disagree.
+    #[error("{what}: expected {expected} entries, got {got}")]
+    Length {
+        /// Which array.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A bond refers to a missing particle or joins a particle to itself.
+    #[error("bond {index} ({i}, {j}) is invalid: {reason}")]
+    BadBond {
+        /// Bond index.
+        index: usize,
+        /// First particle.
+        i: u32,
+        /// Second particle.
+        j: u32,
+        /// Why.
+        reason: &'static str,
+    },
+}
+
+/// A failure during time stepping.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum StepError {
+    /// A force, position or velocity became non-finite.
+    #[error("non-finite {quantity} on particle {particle} at step {step} (t = {time:e} s)")]
+    NonFinite {
+        /// Which quantity.
+        quantity: &'static str,
+        /// Particle index.
+        particle: usize,
+        /// Step number.
+        step: u64,
+        /// Simulated time.
+        time: f64,
+    },
+}

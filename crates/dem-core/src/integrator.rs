@@ -1,0 +1,101 @@
+//! Time integrators for translation and rotation of spheres.
+//!
+//! Both evaluate forces once per step, after the drift, with the velocities
+//! used for that drift: incremental springs then advance by exactly the
+//! relative displacement the positions made, which keeps them consistent
+//! with the positions to the integrator's order.
+
+use crate::scene::Quadrature;
+use crate::{Particles, Scene, StepError};
+
+/// A time-stepping scheme over particles and a scene.
+pub trait Integrator: Send + Sync {
+    /// Short name for reports.
+    fn name(&self) -> &'static str;
+    /// Global order of accuracy in dt (conservative forces).
+    fn order(&self) -> u32;
+    /// Largest stable `omega * dt` for an undamped harmonic oscillator.
+    fn stability_limit(&self) -> f64;
+    /// Advance the state by one step of `dt` seconds.
+    fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError>;
+}
+
+/// Kick: v += f/m h, w += tau/I h.
+#[inline]
+fn kick(p: &mut Particles, h: f64) {
+    for i in 0..p.len() {
+        p.vel[i] += p.force[i] * (p.inv_mass[i] * h);
+        p.omega[i] += p.torque[i] * (p.inv_inertia[i] * h);
+    }
+}
+
+/// Drift: x += v dt, orientation advanced by w dt.
+#[inline]
+fn drift(p: &mut Particles, dt: f64) {
+    for (x, v) in p.pos.iter_mut().zip(&p.vel) {
+        *x += v * dt;
+    }
+    p.rotate_orientations(dt);
+}
+
+/// Velocity Verlet (kick-drift-kick) for translation and rotation: second
+/// order, symplectic for conservative forces, energy error bounded by about
+/// (omega dt)^2 / 8 relative, no secular drift. Stable for omega dt < 2.
+/// Dashpots see the end-of-step velocity predicted from the half-step
+/// velocity and the previous acceleration, v + a dt/2, which keeps damping
+/// (and the dissipated-work balance) second order; the plain half-step
+/// velocity would make both first order.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct VelocityVerlet;
+
+impl Integrator for VelocityVerlet {
+    fn name(&self) -> &'static str {
+        "velocity-verlet"
+    }
+    fn order(&self) -> u32 {
+        2
+    }
+    fn stability_limit(&self) -> f64 {
+        2.0
+    }
+    fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
+        scene.ensure_forces(p);
+        kick(p, 0.5 * dt);
+        drift(p, dt);
+        p.predict_damping_velocities(0.5 * dt);
+        scene.compute_forces(p, dt, Quadrature::Trapezoid);
+        kick(p, 0.5 * dt);
+        scene.state.step += 1;
+        scene.state.time += dt;
+        Ok(())
+    }
+}
+
+/// Semi-implicit (symplectic) Euler: kick with the current forces, then
+/// drift with the new velocities. First order, symplectic (bounded energy
+/// error of order omega dt), stable for omega dt < 2. One force evaluation
+/// per step, like velocity Verlet; kept for the speed/accuracy comparison.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SemiImplicitEuler;
+
+impl Integrator for SemiImplicitEuler {
+    fn name(&self) -> &'static str {
+        "semi-implicit-euler"
+    }
+    fn order(&self) -> u32 {
+        1
+    }
+    fn stability_limit(&self) -> f64 {
+        2.0
+    }
+    fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
+        scene.ensure_forces(p);
+        kick(p, dt);
+        drift(p, dt);
+        p.predict_damping_velocities(0.0);
+        scene.compute_forces(p, dt, Quadrature::Left);
+        scene.state.step += 1;
+        scene.state.time += dt;
+        Ok(())
+    }
+}

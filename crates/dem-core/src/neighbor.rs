@@ -1,0 +1,201 @@
+//! Verlet neighbour list built by cell binning in O(N).
+//!
+//! A pair (i < j) is listed when its centre distance is below the Verlet
+//! radius. The list stays valid while no particle has moved more than half
+//! the skin (Verlet radius minus the largest model range) since the build;
+//! [`NeighborList::needs_rebuild`] checks that every step, so correctness does
+//! not depend on the rebuild period.
+
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Pairs within the Verlet radius, with the positions they were built from.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct NeighborList {
+    /// Centre-distance threshold for listing a pair, m.
+    pub verlet_radius: f64,
+    /// Verlet radius minus the largest interaction range, m.
+    pub skin: f64,
+    /// Steps between scheduled rebuilds (the paper uses 20).
+    pub period: u32,
+    /// Listed pairs, i < j, sorted by i then j.
+    pub pairs: Vec<[u32; 2]>,
+    /// Positions at the last build, for the displacement check.
+    built_at: Vec<Vec3>,
+    /// Steps since the last build.
+    pub age: u32,
+    /// Number of builds so far (diagnostics).
+    pub builds: u64,
+    /// Cell-binning scratch, reused between builds.
+    #[serde(skip)]
+    scratch: CellScratch,
+}
+
+#[derive(Debug, Clone, Default, PartialEq)]
+struct CellScratch {
+    cell_of: Vec<u32>,
+    start: Vec<u32>,
+    sorted: Vec<u32>,
+}
+
+impl NeighborList {
+    /// An empty list; call [`NeighborList::build`] before use.
+    pub fn new(verlet_radius: f64, skin: f64, period: u32) -> Self {
+        Self {
+            verlet_radius,
+            skin,
+            period: period.max(1),
+            pairs: Vec::new(),
+            built_at: Vec::new(),
+            age: 0,
+            builds: 0,
+            scratch: CellScratch::default(),
+        }
+    }
+
+    /// True when the scheduled period has elapsed or any particle has moved
+    /// more than half the skin since the last build.
+    pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
+        if self.built_at.len() != pos.len() || self.age >= self.period {
+            return true;
+        }
+        let lim2 = 0.25 * self.skin * self.skin;
+        pos.iter().zip(&self.built_at).any(|(p, q)| (p - q).norm_squared() > lim2)
+    }
+
+    /// Rebuild from scratch by binning particles into cubic cells of side at
+    /// least the Verlet radius and scanning the 27 surrounding cells.
+    pub fn build(&mut self, pos: &[Vec3]) {
+        self.pairs.clear();
+        self.built_at.clear();
+        self.built_at.extend_from_slice(pos);
+        self.age = 0;
+        self.builds += 1;
+        let n = pos.len();
+        if n < 2 {
+            return;
+        }
+        let (mut lo, mut hi) = (pos[0], pos[0]);
+        for p in pos {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let ext = hi - lo;
+        // Cell side >= Verlet radius; coarsen so the dense grid holds at most ~4N + 64 cells.
+        let mut side = self.verlet_radius;
+        let max_cells = (4 * n + 64) as f64;
+        loop {
+            let cells: f64 = (0..3).map(|k| (ext[k] / side).floor() + 1.0).product();
+            if cells <= max_cells {
+                break;
+            }
+            side *= 1.26;
+        }
+        let dims = [0, 1, 2].map(|k| (ext[k] / side).floor() as usize + 1);
+        let ncell = dims[0] * dims[1] * dims[2];
+        let s = &mut self.scratch;
+        s.cell_of.clear();
+        s.start.clear();
+        s.start.resize(ncell + 1, 0);
+        let inv = 1.0 / side;
+        let coord = |p: &Vec3| -> [usize; 3] {
+            [0, 1, 2].map(|k| (((p[k] - lo[k]) * inv) as usize).min(dims[k] - 1))
+        };
+        for p in pos {
+            let c = coord(p);
+            let id = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+            s.cell_of.push(id as u32);
+            s.start[id + 1] += 1;
+        }
+        for c in 0..ncell {
+            s.start[c + 1] += s.start[c];
+        }
+        s.sorted.clear();
+        s.sorted.resize(n, 0);
+        let mut fill = s.start.clone();
+        for (i, &c) in s.cell_of.iter().enumerate() {
+            s.sorted[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        let rv2 = self.verlet_radius * self.verlet_radius;
+        let mut row: Vec<u32> = Vec::new();
+        for i in 0..n {
+            let c = coord(&pos[i]);
+            row.clear();
+            for dz in -1i64..=1 {
+                let z = c[2] as i64 + dz;
+                if z < 0 || z >= dims[2] as i64 {
+                    continue;
+                }
+                for dy in -1i64..=1 {
+                    let y = c[1] as i64 + dy;
+                    if y < 0 || y >= dims[1] as i64 {
+                        continue;
+                    }
+                    for dx in -1i64..=1 {
+                        let x = c[0] as i64 + dx;
+                        if x < 0 || x >= dims[0] as i64 {
+                            continue;
+                        }
+                        let id = ((z as usize * dims[1]) + y as usize) * dims[0] + x as usize;
+                        for &j in &s.sorted[s.start[id] as usize..s.start[id + 1] as usize] {
+                            if j as usize > i && (pos[j as usize] - pos[i]).norm_squared() < rv2 {
+                                row.push(j);
+                            }
+                        }
+                    }
+                }
+            }
+            row.sort_unstable();
+            self.pairs.extend(row.iter().map(|&j| [i as u32, j]));
+        }
+    }
+
+    /// Count one more step since the build.
+    pub fn tick(&mut self) {
+        self.age = self.age.saturating_add(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn brute(pos: &[Vec3], rv: f64) -> Vec<[u32; 2]> {
+        let mut out = Vec::new();
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                if (pos[j] - pos[i]).norm() < rv {
+                    out.push([i as u32, j as u32]);
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn cell_list_matches_all_pairs() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for &(n, box_side) in &[(2usize, 1.0), (50, 3.0), (400, 6.0), (300, 40.0)] {
+            let pos: Vec<Vec3> = (0..n)
+                .map(|_| Vec3::new(rng.random::<f64>(), rng.random::<f64>(), rng.random::<f64>() * 0.1) * box_side)
+                .collect();
+            let mut nl = NeighborList::new(1.0, 0.1, 20);
+            nl.build(&pos);
+            assert_eq!(nl.pairs, brute(&pos, 1.0), "n = {n}, box = {box_side}");
+        }
+    }
+
+    #[test]
+    fn rebuild_triggers_on_half_skin_displacement() {
+        let mut pos = vec![Vec3::zeros(), Vec3::new(3.0, 0.0, 0.0)];
+        let mut nl = NeighborList::new(2.0, 0.2, 1000);
+        nl.build(&pos);
+        pos[1].x -= 0.099;
+        assert!(!nl.needs_rebuild(&pos));
+        pos[1].x -= 0.002;
+        assert!(nl.needs_rebuild(&pos));
+    }
+}

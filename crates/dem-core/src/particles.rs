@@ -1,0 +1,170 @@
+//! Particle state as a struct of arrays.
+
+use crate::{CoreError, Vec3};
+use nalgebra::{Quaternion, UnitQuaternion};
+use serde::{Deserialize, Serialize};
+
+/// Moment of inertia of a primary particle (paper section 2.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Inertia {
+    /// Solid sphere, I = 2/5 m r^2.
+    #[default]
+    Solid,
+    /// Hollow (internally oxidised) sphere, I = 2/3 m r^2.
+    Hollow,
+}
+
+impl Inertia {
+    /// The factor c in I = c m r^2.
+    pub fn factor(self) -> f64 {
+        match self {
+            Inertia::Solid => 0.4,
+            Inertia::Hollow => 2.0 / 3.0,
+        }
+    }
+}
+
+/// Spheres as separate arrays (SoA), indexed by particle. Units SI.
+///
+/// `force`/`torque` hold the resultant at the current positions (the
+/// integrators keep them valid at the end of every step).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Particles {
+    /// Stable identifier (the index at creation; survives reordering).
+    pub id: Vec<u32>,
+    /// Centre position, m.
+    pub pos: Vec<Vec3>,
+    /// Translational velocity, m/s.
+    pub vel: Vec<Vec3>,
+    /// Angular velocity, rad/s.
+    pub omega: Vec<Vec3>,
+    /// Orientation, kept for output only (spheres are isotropic).
+    pub orient: Vec<UnitQuaternion<f64>>,
+    /// Radius, m. No model assumes equal radii.
+    pub radius: Vec<f64>,
+    /// Mass, kg.
+    pub mass: Vec<f64>,
+    /// 1 / mass, so the kick multiplies instead of divides.
+    pub inv_mass: Vec<f64>,
+    /// Moment of inertia, kg m^2.
+    pub inertia: Vec<f64>,
+    /// 1 / inertia.
+    pub inv_inertia: Vec<f64>,
+    /// Velocity the dashpots see: the end-of-step velocity predicted to
+    /// second order by the integrator (`vel` itself where it is exact), m/s.
+    #[serde(skip)]
+    pub vel_damp: Vec<Vec3>,
+    /// Angular velocity the dashpots see, rad/s.
+    #[serde(skip)]
+    pub omega_damp: Vec<Vec3>,
+    /// Resultant force at the current state, N.
+    pub force: Vec<Vec3>,
+    /// Resultant torque at the current state, N m.
+    pub torque: Vec<Vec3>,
+}
+
+impl Particles {
+    /// Spheres of the given centres and radii, density (kg/m^3) and inertia
+    /// model, at rest. Rejects non-finite positions and non-positive radii.
+    pub fn new(pos: Vec<Vec3>, radius: Vec<f64>, density: f64, inertia: Inertia) -> Result<Self, CoreError> {
+        if radius.len() != pos.len() {
+            return Err(CoreError::Length { what: "radii", expected: pos.len(), got: radius.len() });
+        }
+        if !(density.is_finite() && density > 0.0) {
+            return Err(CoreError::BadParameter { name: "density", value: density, reason: "must be finite and > 0" });
+        }
+        if pos.len() > u32::MAX as usize {
+            return Err(CoreError::BadParameter { name: "particle count", value: pos.len() as f64, reason: "exceeds u32" });
+        }
+        for (i, (p, &r)) in pos.iter().zip(&radius).enumerate() {
+            if let Some(&v) = p.iter().find(|v| !v.is_finite()) {
+                return Err(CoreError::BadParticle { index: i, quantity: "position", value: v, reason: "not finite" });
+            }
+            if !(r.is_finite() && r > 0.0) {
+                return Err(CoreError::BadParticle { index: i, quantity: "radius", value: r, reason: "must be finite and > 0" });
+            }
+        }
+        let n = pos.len();
+        let mass: Vec<f64> = radius.iter().map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r).collect();
+        let inert: Vec<f64> = mass.iter().zip(&radius).map(|(m, r)| inertia.factor() * m * r * r).collect();
+        Ok(Self {
+            id: (0..n as u32).collect(),
+            pos,
+            vel: vec![Vec3::zeros(); n],
+            omega: vec![Vec3::zeros(); n],
+            orient: vec![UnitQuaternion::identity(); n],
+            inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
+            inv_inertia: inert.iter().map(|i| 1.0 / i).collect(),
+            radius,
+            mass,
+            inertia: inert,
+            vel_damp: vec![Vec3::zeros(); n],
+            omega_damp: vec![Vec3::zeros(); n],
+            force: vec![Vec3::zeros(); n],
+            torque: vec![Vec3::zeros(); n],
+        })
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Largest radius (0 for no particles).
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// Translational kinetic energy, J.
+    pub fn kinetic_translational(&self) -> f64 {
+        self.vel.iter().zip(&self.mass).map(|(v, m)| 0.5 * m * v.norm_squared()).sum()
+    }
+
+    /// Rotational kinetic energy, J.
+    pub fn kinetic_rotational(&self) -> f64 {
+        self.omega.iter().zip(&self.inertia).map(|(w, i)| 0.5 * i * w.norm_squared()).sum()
+    }
+
+    /// Total linear momentum, kg m/s.
+    pub fn momentum(&self) -> Vec3 {
+        self.vel.iter().zip(&self.mass).map(|(v, m)| v * *m).sum()
+    }
+
+    /// Total angular momentum about the origin, orbital plus spin, kg m^2/s.
+    pub fn angular_momentum(&self) -> Vec3 {
+        (0..self.len()).map(|i| self.pos[i].cross(&self.vel[i]) * self.mass[i] + self.omega[i] * self.inertia[i]).sum()
+    }
+
+    /// Centre of mass, m.
+    pub fn centre_of_mass(&self) -> Vec3 {
+        let m: f64 = self.mass.iter().sum();
+        self.pos.iter().zip(&self.mass).map(|(p, mi)| p * *mi).sum::<Vec3>() / m
+    }
+
+    /// Set the dashpot velocities to the current velocities plus `h` times
+    /// the current accelerations (h = 0: the velocities themselves).
+    pub fn predict_damping_velocities(&mut self, h: f64) {
+        let n = self.len();
+        self.vel_damp.resize(n, Vec3::zeros());
+        self.omega_damp.resize(n, Vec3::zeros());
+        for i in 0..n {
+            self.vel_damp[i] = self.vel[i] + self.force[i] * (self.inv_mass[i] * h);
+            self.omega_damp[i] = self.omega[i] + self.torque[i] * (self.inv_inertia[i] * h);
+        }
+    }
+
+    /// Advance orientations by the angular velocities over `dt`
+    /// (first-order quaternion update, renormalised; output only).
+    pub(crate) fn rotate_orientations(&mut self, dt: f64) {
+        for (q, w) in self.orient.iter_mut().zip(&self.omega) {
+            let qw = Quaternion::new(0.0, w.x, w.y, w.z) * q.quaternion();
+            *q = UnitQuaternion::new_normalize(q.quaternion() + qw * (0.5 * dt));
+        }
+    }
+}
