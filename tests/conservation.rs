@@ -288,3 +288,29 @@ fn three_particles_all_models_conserve_with_dissipation_accounted() {
     assert!(sc.contact_count() > 0 || t.mech[0] > *t.mech.last().unwrap(), "the third particle must have hit the pair");
     assert_momenta(&t);
 }
+
+/// Energy error of an undamped vibrating bond over 2e4 steps of `dt`.
+fn bond_energy_error(integrator: &mut dyn Integrator, dt: f64) -> f64 {
+    let mut p = particles(vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)], vec![R, R]);
+    let mut sc = scene(vec![Box::new(ElasticBond::new(BondParams::default().undamped()).unwrap())], &[[0, 1]], &p, 4.0 * R);
+    p.pos[1] += Vec3::new(2e-3, 1e-3, 0.0) * R;
+    p.omega[0] = Vec3::new(0.0, 0.0, 1e9);
+    let e0 = sc.energy(&mut p).mechanical();
+    let mut worst: f64 = 0.0;
+    for _ in 0..(1e-10 / dt) as usize {
+        integrator.step(&mut p, &mut sc, dt).unwrap();
+        worst = worst.max((sc.energy(&mut p).mechanical() - e0).abs());
+    }
+    worst / e0
+}
+
+#[test]
+fn integrators_show_their_documented_order() {
+    use dem_core::SemiImplicitEuler;
+    let (vv1, vv2) = (bond_energy_error(&mut VelocityVerlet, 1e-14), bond_energy_error(&mut VelocityVerlet, 5e-15));
+    let (se1, se2) = (bond_energy_error(&mut SemiImplicitEuler, 1e-14), bond_energy_error(&mut SemiImplicitEuler, 5e-15));
+    // Halving dt divides a p-th order energy error by 2^p (3 and 1.5 leave margin for the oscillation phase).
+    assert!(vv1 / vv2 > 3.0, "velocity Verlet: {vv1:e} -> {vv2:e}");
+    assert!(se1 / se2 > 1.5 && se1 / se2 < 3.0, "semi-implicit Euler: {se1:e} -> {se2:e}");
+    assert!(se2 > 10.0 * vv2, "Verlet must be far more accurate at the same dt");
+}

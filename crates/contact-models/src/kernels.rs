@@ -138,7 +138,7 @@ pub fn hamaker_potential_raw(a: f64, r1: f64, r2: f64, gap: f64) -> f64 {
 /// dU/dgap of Eq. 18 (positive: attraction), N. With P = gap (2r1 + 2r2 + gap)
 /// and Q = (2r1 + gap)(2r2 + gap), dP/dgap = dQ/dgap = 2R (R the centre
 /// distance), so dU/dgap = -(A R / 3) [1/P - 1/Q - 2 r1 r2 (1/P^2 + 1/Q^2)];
-/// for equal radii this is minus the bracket of Eq. 20.
+/// for equal radii this is the coefficient of n in Eq. 20 (the force on i, n from i to j).
 #[inline]
 pub fn hamaker_force_raw(a: f64, r1: f64, r2: f64, gap: f64) -> f64 {
     let p = gap * (2.0 * r1 + 2.0 * r2 + gap);
@@ -198,7 +198,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn hamaker_force_is_minus_gradient_of_potential() {
+    fn hamaker_force_is_the_gap_derivative_of_the_potential() {
         let (a, r1, r2) = (1e-19, 14e-9, 9e-9);
         for &g in &[0.3e-9, 1e-9, 5e-9, 20e-9] {
             let h = g * 1e-5;
@@ -210,15 +210,15 @@ mod tests {
 
     #[test]
     fn hamaker_equal_radii_matches_eq20() {
-        let (a, r) = (1e-19, 14e-9);
-        for &d in &[1e-9, 3e-9, 14e-9] {
+        let (a, r): (f64, f64) = (1e-19, 14e-9);
+        for &d in &[1e-9f64, 3e-9, 14e-9] {
             let eq20 = -a / 6.0
                 * ((4.0 * r + 2.0 * d) / ((4.0 * r + d) * d)
                     - 2.0 / (2.0 * r + d)
                     - 4.0 * r * r / (2.0 * r + d).powi(3)
                     - 2.0 * r * r * (4.0 * r + 2.0 * d) / ((4.0 * r + d).powi(2) * d * d));
             let f = hamaker_force_raw(a, r, r, d);
-            assert!((f + eq20).abs() <= 1e-12 * f.abs(), "{f} vs {eq20}");
+            assert!((f - eq20).abs() <= 1e-12 * f.abs(), "{f} vs {eq20}");
             // Derjaguin limit A r / (12 d^2) for d << r, within O(d/r).
             if d < 2e-9 {
                 assert!((f / (a * r / (12.0 * d * d)) - 1.0).abs() < 2.0 * d / r);
@@ -228,9 +228,9 @@ mod tests {
 
     #[test]
     fn capillary_matches_eq23_and_its_potential() {
-        let (psi, dc) = (1e-9, 56e-9);
+        let (psi, dc): (f64, f64) = (1e-9, 56e-9);
         let kappa = 10.0 / dc;
-        for &d in &[20e-9, 50e-9, 56e-9, 60e-9, 68e-9] {
+        for &d in &[20e-9f64, 50e-9, 56e-9, 60e-9, 68e-9] {
             let eq23 = 0.5 * psi * (1.0 - (kappa * (d - dc)).tanh());
             assert!((capillary_force(psi, kappa, dc, d) - eq23).abs() <= 1e-15 * psi);
             let h = 1e-14;
