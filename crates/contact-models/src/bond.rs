@@ -102,16 +102,16 @@ impl PairModel for ElasticBond {
     fn accumulate(&self, b: &PairBatch, p: &Particles, mut hist: HistoryMut<'_>, out: &mut ForceAccum, dt: f64) {
         let c = &self.p;
         let mut diss = 0.0;
-        for e in 0..b.len() {
-            let (i, j) = (b.i[e] as usize, b.j[e] as usize);
-            let n = &b.n[e];
-            let k = kinematics(n, b.gap[e], p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
+        for g in &b.pairs {
+            let (i, j) = (g.i as usize, g.j as usize);
+            let n = &g.n;
+            let k = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
             // Dashpots see the integrator's predicted end-of-step velocities.
-            let kd = kinematics(n, b.gap[e], p.radius[i], p.radius[j], &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
-            let h = hist.record(b.slot[e], BOND_HISTORY);
+            let kd = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
+            let h = hist.record(g.slot, BOND_HISTORY);
             // Normal: stretch from rest length; positive force pulls i toward j.
             let vn = kd.normal_rate(n);
-            let f_n = c.k_n * (b.dist[e] - b.rest[e]) + c.gamma_n * vn;
+            let f_n = c.k_n * (g.dist - g.rest) + c.gamma_n * vn;
             // Tangential, rolling: rotate stored springs onto the tangent plane, then increment.
             let xt = rotate_spring(&Vec3::new(h[0], h[1], h[2]), n) + k.tangential_rate(n) * dt;
             let xr = rotate_spring(&Vec3::new(h[3], h[4], h[5]), n) + k.rolling_rate(n) * dt;
@@ -129,10 +129,11 @@ impl PairModel for ElasticBond {
 
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, hist: HistoryRef<'_>) -> f64 {
         let c = &self.p;
-        (0..b.len())
-            .map(|e| {
-                let h = hist.record(b.slot[e], BOND_HISTORY);
-                let s = b.dist[e] - b.rest[e];
+        b.pairs
+            .iter()
+            .map(|g| {
+                let h = hist.record(g.slot, BOND_HISTORY);
+                let s = g.dist - g.rest;
                 0.5 * (c.k_n * s * s
                     + c.k_t * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
                     + c.k_r * (h[3] * h[3] + h[4] * h[4] + h[5] * h[5])

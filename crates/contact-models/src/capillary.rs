@@ -76,13 +76,13 @@ impl PairModel for Capillary {
 
     fn accumulate(&self, b: &PairBatch, _p: &Particles, _hist: HistoryMut<'_>, out: &mut ForceAccum, _dt: f64) {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        for e in 0..b.len() {
-            let d = b.dist[e];
+        for g in &b.pairs {
+            let d = g.dist;
             if d >= range {
                 continue;
             }
-            let (i, j) = (b.i[e] as usize, b.j[e] as usize);
-            let f = b.n[e] * capillary_force(psi, kappa, dc, d);
+            let (i, j) = (g.i as usize, g.j as usize);
+            let f = g.n * capillary_force(psi, kappa, dc, d);
             out.force[i] += f;
             out.force[j] -= f;
         }
@@ -90,6 +90,6 @@ impl PairModel for Capillary {
 
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, _hist: HistoryRef<'_>) -> f64 {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        b.dist.iter().map(|&d| capillary_potential(psi, kappa, dc, range, d)).sum()
+        b.pairs.iter().map(|g| capillary_potential(psi, kappa, dc, range, g.dist)).sum()
     }
 }

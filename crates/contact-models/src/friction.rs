@@ -156,17 +156,17 @@ impl PairModel for LudingFriction {
     fn accumulate(&self, b: &PairBatch, p: &Particles, mut hist: HistoryMut<'_>, out: &mut ForceAccum, dt: f64) {
         let c = &self.p;
         let (mut power, mut slip_loss) = (0.0, 0.0);
-        for e in 0..b.len() {
-            if b.bonded[e] || b.gap[e] >= 0.0 {
+        for g in &b.pairs {
+            if g.bonded || g.gap >= 0.0 {
                 continue;
             }
-            let (i, j) = (b.i[e] as usize, b.j[e] as usize);
-            let n = &b.n[e];
-            let k = kinematics(n, b.gap[e], p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
-            let kd = kinematics(n, b.gap[e], p.radius[i], p.radius[j], &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
-            let h = hist.record(b.slot[e], FRICTION_HISTORY);
+            let (i, j) = (g.i as usize, g.j as usize);
+            let n = &g.n;
+            let k = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
+            let kd = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
+            let h = hist.record(g.slot, FRICTION_HISTORY);
             // Normal: repulsive spring-dashpot on the overlap, never attractive.
-            let ov = -b.gap[e];
+            let ov = -g.gap;
             let ov_rate = -kd.normal_rate(n);
             let f_el = c.k_n * ov;
             let f_n = (f_el + c.gamma_n * ov_rate).max(0.0);
@@ -194,12 +194,12 @@ impl PairModel for LudingFriction {
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, hist: HistoryRef<'_>) -> f64 {
         let c = &self.p;
         let mut e_sum = 0.0;
-        for e in 0..b.len() {
-            if b.bonded[e] || b.gap[e] >= 0.0 {
+        for g in &b.pairs {
+            if g.bonded || g.gap >= 0.0 {
                 continue;
             }
-            let ov = -b.gap[e];
-            e_sum += 0.5 * c.k_n * ov * ov + self.history_energy(hist.record(b.slot[e], FRICTION_HISTORY));
+            let ov = -g.gap;
+            e_sum += 0.5 * c.k_n * ov * ov + self.history_energy(hist.record(g.slot, FRICTION_HISTORY));
         }
         e_sum
     }

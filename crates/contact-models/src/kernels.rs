@@ -167,12 +167,46 @@ pub fn hamaker_potential(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
     }
 }
 
+/// exp(y) for |y| <= 700, within 2 ulp of `f64::exp`, inlinable (the libm
+/// call dominated the capillary loop). y = k ln2 + r with |r| <= ln2/2
+/// (ln2 split in two parts so r is exact), exp(r) by its Taylor series to
+/// degree 13 (truncation below 1e-17 relative), times 2^k built from bits.
+#[inline]
+pub fn exp_bounded(y: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    let y = y.clamp(-700.0, 700.0);
+    // Round to nearest by truncation (an inline conversion on every x86-64, unlike `round`).
+    let t = y * std::f64::consts::LOG2_E;
+    let k = (t + 0.5f64.copysign(t)) as i64 as f64;
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    for c in [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + c;
+    }
+    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+}
+
 /// Capillary attraction (Eq. 23): psi/2 (1 - tanh(kappa (d - d_cutoff))) at
 /// centre distance `d`, N. Written as psi / (1 + exp(2 kappa (d - d_cutoff))),
 /// which is the same function without overflow.
 #[inline]
 pub fn capillary_force(psi: f64, kappa: f64, d_cutoff: f64, d: f64) -> f64 {
-    psi / (1.0 + (2.0 * kappa * (d - d_cutoff)).exp())
+    psi / (1.0 + exp_bounded(2.0 * kappa * (d - d_cutoff)))
 }
 
 /// ln cosh(y) without overflow.
@@ -237,7 +271,18 @@ mod tests {
             let num = -(capillary_potential(psi, kappa, dc, 70e-9, d + h) - capillary_potential(psi, kappa, dc, 70e-9, d - h)) / (2.0 * h);
             assert!((num + capillary_force(psi, kappa, dc, d)).abs() <= 1e-6 * psi, "d {d}");
         }
-        assert_eq!(capillary_force(psi, kappa, dc, 1.0), 0.0);
+        assert!(capillary_force(psi, kappa, dc, 1.0) <= 1e-300 * psi);
+    }
+
+    #[test]
+    fn bounded_exp_matches_libm() {
+        let mut y = -700.0f64;
+        while y <= 700.0 {
+            let (a, b) = (exp_bounded(y), y.exp());
+            assert!((a - b).abs() <= 4.5e-16 * b, "exp({y}): {a:e} vs {b:e}");
+            y += 0.0137;
+        }
+        assert_eq!(exp_bounded(0.0), 1.0);
     }
 
     #[test]

@@ -64,12 +64,12 @@ impl PairModel for Hamaker {
 
     fn accumulate(&self, b: &PairBatch, p: &Particles, _hist: HistoryMut<'_>, out: &mut ForceAccum, _dt: f64) {
         let (a, h0, cut) = (self.p.hamaker_particle, self.p.h0, self.p.cutoff_gap);
-        for e in 0..b.len() {
-            if b.gap[e] >= cut {
+        for g in &b.pairs {
+            if g.gap >= cut {
                 continue;
             }
-            let (i, j) = (b.i[e] as usize, b.j[e] as usize);
-            let f = b.n[e] * hamaker_force(a, p.radius[i], p.radius[j], b.gap[e], h0);
+            let (i, j) = (g.i as usize, g.j as usize);
+            let f = g.n * hamaker_force(a, p.radius[i], p.radius[j], g.gap, h0);
             out.force[i] += f;
             out.force[j] -= f;
         }
@@ -77,11 +77,12 @@ impl PairModel for Hamaker {
 
     fn stored_energy(&self, b: &PairBatch, p: &Particles, _hist: HistoryRef<'_>) -> f64 {
         let (a, h0, cut) = (self.p.hamaker_particle, self.p.h0, self.p.cutoff_gap);
-        (0..b.len())
-            .filter(|&e| b.gap[e] < cut)
-            .map(|e| {
-                let (ri, rj) = (p.radius[b.i[e] as usize], p.radius[b.j[e] as usize]);
-                hamaker_potential(a, ri, rj, b.gap[e], h0) - hamaker_potential(a, ri, rj, cut, h0)
+        b.pairs
+            .iter()
+            .filter(|g| g.gap < cut)
+            .map(|g| {
+                let (ri, rj) = (p.radius[g.i as usize], p.radius[g.j as usize]);
+                hamaker_potential(a, ri, rj, g.gap, h0) - hamaker_potential(a, ri, rj, cut, h0)
             })
             .sum()
     }

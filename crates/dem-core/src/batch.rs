@@ -1,65 +1,53 @@
-//! Shared pair geometry, computed once per step for all models (SoA).
+//! Shared pair geometry, computed once per step for all models.
+//!
+//! Stored as an array of small records: every model reads all fields of a
+//! pair together, so one contiguous record per pair is the cache-friendly
+//! layout, and filling it costs one capacity check per pair.
 
 use crate::Vec3;
 
+/// Geometry of one pair. `n` points from i to j; `gap` is the surface
+/// separation (negative when overlapping).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairGeom {
+    /// Unit normal from i to j.
+    pub n: Vec3,
+    /// Centre distance, m.
+    pub dist: f64,
+    /// Surface gap `dist - r_i - r_j`, m.
+    pub gap: f64,
+    /// Rest distance of the bond (bond batch only; 0 otherwise), m.
+    pub rest: f64,
+    /// First particle.
+    pub i: u32,
+    /// Second particle.
+    pub j: u32,
+    /// History slot (neighbour pairs: `history::NONE` when none; bonds: the bond index).
+    pub slot: u32,
+    /// Whether the pair is bonded (always true in the bond batch).
+    pub bonded: bool,
+}
+
 /// Pairs that some model may act on this step, with their geometry.
-/// `n` points from i to j; `gap` is the surface separation (negative when overlapping).
 #[derive(Debug, Clone, Default)]
 pub struct PairBatch {
-    /// First particle.
-    pub i: Vec<u32>,
-    /// Second particle.
-    pub j: Vec<u32>,
-    /// Unit normal from i to j.
-    pub n: Vec<Vec3>,
-    /// Centre distance, m.
-    pub dist: Vec<f64>,
-    /// Surface gap `dist - r_i - r_j`, m.
-    pub gap: Vec<f64>,
-    /// History slot (neighbour pairs: `history::NONE` when none; bonds: the bond index).
-    pub slot: Vec<u32>,
-    /// Whether the pair is bonded (neighbour batch), always true in the bond batch.
-    pub bonded: Vec<bool>,
-    /// Rest distance of the bond (bond batch only), m.
-    pub rest: Vec<f64>,
+    /// The pairs.
+    pub pairs: Vec<PairGeom>,
 }
 
 impl PairBatch {
     /// Number of pairs.
     pub fn len(&self) -> usize {
-        self.i.len()
+        self.pairs.len()
     }
 
     /// True when empty.
     pub fn is_empty(&self) -> bool {
-        self.i.is_empty()
+        self.pairs.is_empty()
     }
 
-    /// Empty the batch, keeping its allocations.
+    /// Empty the batch, keeping its allocation.
     pub fn clear(&mut self) {
-        self.i.clear();
-        self.j.clear();
-        self.n.clear();
-        self.dist.clear();
-        self.gap.clear();
-        self.slot.clear();
-        self.bonded.clear();
-        self.rest.clear();
-    }
-
-    /// Append one pair (`rest` is only stored when `Some`).
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    pub fn push(&mut self, i: u32, j: u32, n: Vec3, dist: f64, gap: f64, slot: u32, bonded: bool, rest: Option<f64>) {
-        self.i.push(i);
-        self.j.push(j);
-        self.n.push(n);
-        self.dist.push(dist);
-        self.gap.push(gap);
-        self.slot.push(slot);
-        self.bonded.push(bonded);
-        if let Some(r) = rest {
-            self.rest.push(r);
-        }
+        self.pairs.clear();
     }
 }

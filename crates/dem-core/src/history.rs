@@ -3,10 +3,10 @@
 //! Records live in one flat `Vec<f64>` with a free list; each listed pair
 //! holds a slot index or [`NONE`]. A record exists only while its pair is in
 //! contact (gap below the scene's history gap), so memory is O(N + contacts).
-//! Rebuilding the neighbour list carries records over by pair key.
+//! Rebuilding the neighbour list carries records over by pair key
+//! (the canonical (min, max) particle pair), in a merge walk of the two sorted lists.
 
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 
 /// No record for this pair.
 pub const NONE: u32 = u32::MAX;
@@ -68,32 +68,28 @@ impl PairHistory {
         }
     }
 
-    /// Re-key records from the old pair list onto `new_pairs`; records of pairs
+    /// Re-key records from the old pair list onto `new_pairs` (both sorted,
+    /// as the neighbour list builds them) by a merge walk; records of pairs
     /// no longer listed are freed.
     pub fn remap(&mut self, old_pairs: &[[u32; 2]], new_pairs: &[[u32; 2]]) {
-        let mut keyed: HashMap<[u32; 2], u32> = HashMap::new();
-        for (p, &s) in self.slot_of_pair.iter().enumerate() {
-            if s != NONE {
-                keyed.insert(old_pairs[p], s);
-            }
-        }
-        self.slot_of_pair.clear();
+        let old_slots = std::mem::take(&mut self.slot_of_pair);
         self.slot_of_pair.resize(new_pairs.len(), NONE);
-        if keyed.is_empty() {
-            return;
-        }
-        for (p, key) in new_pairs.iter().enumerate() {
-            if let Some(s) = keyed.remove(key) {
-                self.slot_of_pair[p] = s;
+        let mut k = 0;
+        for (p, &s) in old_slots.iter().enumerate() {
+            if s == NONE {
+                continue;
             }
-        }
-        // Deterministic order of freed slots, whatever the hash order.
-        let mut orphans: Vec<u32> = keyed.into_values().collect();
-        orphans.sort_unstable();
-        for s in orphans {
-            let w = self.width;
-            self.data[s as usize * w..(s as usize + 1) * w].fill(0.0);
-            self.free.push(s);
+            let key = old_pairs[p];
+            while k < new_pairs.len() && new_pairs[k] < key {
+                k += 1;
+            }
+            if k < new_pairs.len() && new_pairs[k] == key {
+                self.slot_of_pair[k] = s;
+            } else {
+                let w = self.width;
+                self.data[s as usize * w..(s as usize + 1) * w].fill(0.0);
+                self.free.push(s);
+            }
         }
     }
 }

@@ -18,7 +18,7 @@ pub mod neighbor;
 pub mod particles;
 pub mod scene;
 
-pub use batch::PairBatch;
+pub use batch::{PairBatch, PairGeom};
 pub use bonds::BondList;
 pub use error::{CoreError, StepError};
 pub use history::PairHistory;

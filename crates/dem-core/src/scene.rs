@@ -2,9 +2,8 @@
 
 use crate::history::NONE;
 use crate::model::{HistoryMut, HistoryRef, Stiffness};
-use crate::{BondList, CoreError, ForceAccum, NeighborList, PairBatch, PairHistory, PairModel, PairSource, Particles, StepError};
+use crate::{BondList, CoreError, ForceAccum, NeighborList, PairBatch, PairGeom, PairHistory, PairModel, PairSource, Particles, StepError};
 use serde::{Deserialize, Serialize};
-use std::collections::HashSet;
 
 /// Everything about the interactions that evolves in time: the part of a
 /// scene a checkpoint must save (models are rebuilt from the configuration).
@@ -217,8 +216,16 @@ impl Scene {
             st.pair_bonded.resize(st.neighbors.pairs.len(), false);
             return;
         }
-        let set: HashSet<[u32; 2]> = st.bonds.pairs.iter().copied().collect();
-        st.pair_bonded.extend(st.neighbors.pairs.iter().map(|pr| set.contains(pr)));
+        // Both lists sorted: one merge walk.
+        let mut bonds = st.bonds.pairs.clone();
+        bonds.sort_unstable();
+        let mut k = 0;
+        st.pair_bonded.extend(st.neighbors.pairs.iter().map(|pr| {
+            while k < bonds.len() && bonds[k] < *pr {
+                k += 1;
+            }
+            k < bonds.len() && bonds[k] == *pr
+        }));
     }
 
     fn maybe_rebuild(&mut self, p: &Particles) {
@@ -241,46 +248,49 @@ impl Scene {
         let pos = &p.pos;
         let rad = &p.radius;
         if self.has_bond_models {
-            let b = &mut self.bond_batch;
+            let b = &mut self.bond_batch.pairs;
             b.clear();
             let bonds = &self.state.bonds;
-            for (k, &[i, j]) in bonds.pairs.iter().enumerate() {
-                let d = pos[j as usize] - pos[i as usize];
+            b.extend(bonds.pairs.iter().zip(&bonds.rest).enumerate().map(|(k, (&[i, j], &rest))| {
+                let (iu, ju) = (i as usize, j as usize);
+                let d = pos[ju] - pos[iu];
                 let dist = d.norm();
-                b.push(i, j, d / dist, dist, dist - rad[i as usize] - rad[j as usize], k as u32, true, Some(bonds.rest[k]));
-            }
+                PairGeom { n: d / dist, dist, gap: dist - rad[iu] - rad[ju], rest, i, j, slot: k as u32, bonded: true }
+            }));
         }
         if self.has_neighbor_models {
-            let b = &mut self.nb_batch;
+            let b = &mut self.nb_batch.pairs;
             b.clear();
             let st = &mut self.state;
+            b.reserve(st.neighbors.pairs.len());
             let r2 = self.max_range * self.max_range;
-            let hg = self.history_gap;
-            for (k, &[i, j]) in st.neighbors.pairs.iter().enumerate() {
+            let hist = &mut st.history;
+            for (k, (&[i, j], &bonded)) in st.neighbors.pairs.iter().zip(&st.pair_bonded).enumerate() {
                 let (iu, ju) = (i as usize, j as usize);
                 let d = pos[ju] - pos[iu];
                 let d2 = d.norm_squared();
-                let bonded = st.pair_bonded[k];
-                if let Some(g) = hg {
-                    let lim = rad[iu] + rad[ju] + g;
+                let (ri, rj) = (rad[iu], rad[ju]);
+                if let Some(g) = self.history_gap {
+                    let lim = ri + rj + g;
                     if !bonded && d2 < lim * lim {
-                        st.history.ensure(k);
-                    } else if st.history.slot_of_pair[k] != NONE {
+                        hist.ensure(k);
+                    } else if hist.slot_of_pair[k] != NONE {
                         // Contact lost: the springs reset and their energy is dissipated.
-                        let s = st.history.slot_of_pair[k] as usize * st.history.width;
-                        let rec = &st.history.data[s..s + st.history.width];
+                        let s = hist.slot_of_pair[k] as usize * hist.width;
+                        let rec = &hist.data[s..s + hist.width];
                         for (m, model) in self.models.iter().enumerate() {
                             if model.source() == PairSource::Neighbours && model.history_len() > 0 {
                                 let o = self.offsets[m];
                                 st.dissipated[m] += model.history_energy(&rec[o..o + model.history_len()]);
                             }
                         }
-                        st.history.clear(k);
+                        hist.clear(k);
                     }
                 }
                 if d2 < r2 {
                     let dist = d2.sqrt();
-                    b.push(i, j, d / dist, dist, dist - rad[iu] - rad[ju], st.history.slot_of_pair.get(k).copied().unwrap_or(NONE), bonded, None);
+                    let slot = if self.history_gap.is_some() { hist.slot_of_pair[k] } else { NONE };
+                    b.push(PairGeom { n: d * (1.0 / dist), dist, gap: dist - ri - rj, rest: 0.0, i, j, slot, bonded });
                 }
             }
         }
