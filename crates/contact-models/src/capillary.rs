@@ -76,15 +76,9 @@ impl PairModel for Capillary {
 
     fn accumulate(&self, b: &PairBatch, _p: &Particles, _hist: HistoryMut<'_>, out: &mut ForceAccum, _dt: f64) {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        for g in &b.pairs {
-            let d = g.dist;
-            if d >= range {
-                continue;
-            }
-            let (i, j) = (g.i as usize, g.j as usize);
-            let f = g.n * capillary_force(psi, kappa, dc, d);
-            out.force[i] += f;
-            out.force[j] -= f;
+        for (g, fr) in b.pairs.iter().zip(out.radial.iter_mut()) {
+            let f = capillary_force(psi, kappa, dc, g.dist);
+            *fr += if g.dist < range { f } else { 0.0 };
         }
     }
 

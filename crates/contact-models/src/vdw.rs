@@ -64,14 +64,10 @@ impl PairModel for Hamaker {
 
     fn accumulate(&self, b: &PairBatch, p: &Particles, _hist: HistoryMut<'_>, out: &mut ForceAccum, _dt: f64) {
         let (a, h0, cut) = (self.p.hamaker_particle, self.p.h0, self.p.cutoff_gap);
-        for g in &b.pairs {
-            if g.gap >= cut {
-                continue;
+        for (g, fr) in b.pairs.iter().zip(out.radial.iter_mut()) {
+            if g.gap < cut {
+                *fr += hamaker_force(a, p.radius[g.i as usize], p.radius[g.j as usize], g.gap, h0);
             }
-            let (i, j) = (g.i as usize, g.j as usize);
-            let f = g.n * hamaker_force(a, p.radius[i], p.radius[j], g.gap, h0);
-            out.force[i] += f;
-            out.force[j] -= f;
         }
     }
 

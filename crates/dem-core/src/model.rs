@@ -20,6 +20,11 @@ pub struct ForceAccum {
     pub force: Vec<Vec3>,
     /// Torque on each particle, N m.
     pub torque: Vec<Vec3>,
+    /// Central force on i along the pair normal for each entry of the
+    /// neighbour batch, N (positive: toward j). Central models (van der Waals,
+    /// capillary) add to it instead of scattering; the core scatters the sum
+    /// once per pair.
+    pub radial: Vec<f64>,
     /// Power of the dashpots at this evaluation, W. The core integrates it
     /// over time with the quadrature its integrator implies.
     pub power: f64,
@@ -30,7 +35,7 @@ pub struct ForceAccum {
 impl ForceAccum {
     /// Zeroed buffers for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self { force: vec![Vec3::zeros(); n], torque: vec![Vec3::zeros(); n], power: 0.0, dissipated: 0.0 }
+        Self { force: vec![Vec3::zeros(); n], torque: vec![Vec3::zeros(); n], radial: Vec::new(), power: 0.0, dissipated: 0.0 }
     }
 
     /// Zero all entries, resizing to `n`.

@@ -306,6 +306,8 @@ impl Scene {
         }
         self.fill_batches(p);
         self.accum.reset(p.len());
+        self.accum.radial.clear();
+        self.accum.radial.resize(self.nb_batch.len(), 0.0);
         for (k, m) in self.models.iter().enumerate() {
             self.accum.dissipated = 0.0;
             self.accum.power = 0.0;
@@ -322,6 +324,13 @@ impl Scene {
                     Quadrature::Left => p0,
                 };
             self.state.last_power[k] = p1;
+        }
+        for (g, &fr) in self.nb_batch.pairs.iter().zip(&self.accum.radial) {
+            if fr != 0.0 {
+                let f = g.n * fr;
+                self.accum.force[g.i as usize] += f;
+                self.accum.force[g.j as usize] -= f;
+            }
         }
         std::mem::swap(&mut p.force, &mut self.accum.force);
         std::mem::swap(&mut p.torque, &mut self.accum.torque);
