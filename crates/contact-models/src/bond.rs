@@ -107,7 +107,7 @@ impl PairModel for ElasticBond {
             let n = &g.n;
             let k = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
             // Dashpots see the integrator's predicted end-of-step velocities.
-            let kd = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
+            let kd = k.with_velocities(n, &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
             let h = hist.record(g.slot, BOND_HISTORY);
             // Normal: stretch from rest length; positive force pulls i toward j.
             let vn = kd.normal_rate(n);

@@ -163,7 +163,7 @@ impl PairModel for LudingFriction {
             let (i, j) = (g.i as usize, g.j as usize);
             let n = &g.n;
             let k = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
-            let kd = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
+            let kd = k.with_velocities(n, &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
             let h = hist.record(g.slot, FRICTION_HISTORY);
             // Normal: repulsive spring-dashpot on the overlap, never attractive.
             let ov = -g.gap;

@@ -36,6 +36,13 @@ pub fn kinematics(n: &Vec3, gap: f64, r_i: f64, r_j: f64, v_i: &Vec3, v_j: &Vec3
 }
 
 impl Kinematics {
+    /// The same pair's kinematics for other velocities, reusing the lever arms
+    /// (the dashpots see the integrator's predicted velocities).
+    #[inline]
+    pub fn with_velocities(&self, n: &Vec3, v_i: &Vec3, v_j: &Vec3, w_i: &Vec3, w_j: &Vec3) -> Kinematics {
+        Kinematics { v: v_j - v_i - (w_i * self.a_i + w_j * self.a_j).cross(n), w: w_j - w_i, ..*self }
+    }
+
     /// Normal rate of separation (v . n), m/s (Eq. 7).
     #[inline]
     pub fn normal_rate(&self, n: &Vec3) -> f64 {
