@@ -56,3 +56,453 @@ pub fn write_vtk(positions: &[Vector3<f64>], radii: &[f64], extra: &[PointArray<
     }
     s
 }
+
+// ---------------------------------------------------------------------------------------
+// Readers
+// ---------------------------------------------------------------------------------------
+
+use std::path::Path;
+
+/// Order of the four columns of a headerless file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum Columns {
+    /// Detect: a column that cannot be a radius (a non-positive value) or a constant
+    /// column at one end decides; otherwise the file is ambiguous.
+    #[default]
+    Auto,
+    /// `x y z r` (the generator's CSV).
+    Xyzr,
+    /// `r x y z` (the authors' aggregates).
+    Rxyz,
+}
+
+/// Length unit of a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum Scale {
+    /// Detect from the radii: a median radius in [0.05, 50] means units of the primary
+    /// radius, below 1e-4 means metres; anything else is ambiguous.
+    #[default]
+    Auto,
+    /// Metres.
+    Metres,
+    /// Units of the primary-particle radius (multiplied by [`ReadOptions::primary_radius`]).
+    Radius,
+}
+
+/// The file formats the reader recognises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Format {
+    /// Comma-separated, optionally with a header naming `x, y, z, r` in any order.
+    Csv,
+    /// Whitespace-separated columns, optionally with such a header.
+    Whitespace,
+    /// Legacy VTK polydata with `POINTS` and a point-data array named `radius`.
+    Vtk,
+}
+
+/// Options of [`read_aggregate`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReadOptions {
+    /// Column order of headerless text files.
+    pub columns: Columns,
+    /// Length unit.
+    pub scale: Scale,
+    /// Primary radius in metres for [`Scale::Radius`] (the paper's 14 nm by default).
+    pub primary_radius: f64,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        Self { columns: Columns::Auto, scale: Scale::Auto, primary_radius: 14e-9 }
+    }
+}
+
+/// What the reader found and decided.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Detected {
+    /// File format.
+    pub format: Format,
+    /// Column order used (`Xyzr` for files with a header or VTK).
+    pub columns: Columns,
+    /// Whether the column order came from a header line.
+    pub header: bool,
+    /// Whether the column order was detected (not given, not from a header).
+    pub columns_detected: bool,
+    /// Unit of the file.
+    pub scale: Scale,
+    /// Whether the unit was detected.
+    pub scale_detected: bool,
+    /// Factor applied to every length (1 for metres, the primary radius for radius units).
+    pub factor: f64,
+}
+
+impl std::fmt::Display for Detected {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let fmt = match self.format {
+            Format::Csv => "CSV",
+            Format::Whitespace => "whitespace columns",
+            Format::Vtk => "legacy VTK",
+        };
+        let cols = match self.columns {
+            Columns::Rxyz => "r x y z",
+            _ => "x y z r",
+        };
+        let how = if self.header {
+            "from header"
+        } else if self.columns_detected {
+            "detected"
+        } else if self.format == Format::Vtk {
+            "points + radius array"
+        } else {
+            "given"
+        };
+        let unit = match self.scale {
+            Scale::Radius => format!("radius units x {:e} m", self.factor),
+            _ => "metres".to_string(),
+        };
+        let uhow = if self.scale_detected { "detected" } else { "given" };
+        write!(f, "{fmt}, {cols} ({how}), {unit} ({uhow})")
+    }
+}
+
+/// An aggregate read from a file, in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadAggregate {
+    /// Sphere centres (m).
+    pub positions: Vec<Vector3<f64>>,
+    /// Sphere radii (m).
+    pub radii: Vec<f64>,
+    /// What was detected.
+    pub detected: Detected,
+}
+
+/// Why a file could not be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReadErrorKind {
+    /// The file could not be opened or is not UTF-8.
+    #[error("cannot read: {0}")]
+    Io(String),
+    /// No data lines.
+    #[error("no spheres in file")]
+    Empty,
+    /// A data line has fewer than four cells.
+    #[error("missing column: expected 4 values, found {found}")]
+    MissingColumn {
+        /// Cells present.
+        found: usize,
+    },
+    /// A data line has more than four cells.
+    #[error("extra column: expected 4 values, found {found}")]
+    ExtraColumn {
+        /// Cells present.
+        found: usize,
+    },
+    /// A cell is not a number.
+    #[error("not a number: {0:?}")]
+    NotANumber(String),
+    /// A cell is NaN or infinite.
+    #[error("non-finite value: {0:?}")]
+    NonFinite(String),
+    /// A radius is zero or negative.
+    #[error("radius must be positive, found {0}")]
+    NonPositiveRadius(f64),
+    /// Column order or unit could not be detected.
+    #[error("{0}")]
+    Ambiguous(String),
+    /// A header or VTK structure problem.
+    #[error("{0}")]
+    Format(String),
+}
+
+/// A read failure with its location. `line` and `column` are 1-based (0: not applicable);
+/// `column` counts values (cells) on the line, not characters.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}:{line}:{column}: {kind}")]
+pub struct ReadError {
+    /// File name as given.
+    pub file: String,
+    /// Line number.
+    pub line: usize,
+    /// Cell number on the line.
+    pub column: usize,
+    /// What went wrong.
+    pub kind: ReadErrorKind,
+}
+
+/// Read an aggregate file: the generator's CSV (`x,y,z,r` header, metres), whitespace- or
+/// comma-separated four-column files in order `x y z r` or `r x y z`, in metres or units of
+/// the primary radius (e.g. the authors' `r x y z` aggregates), or legacy VTK polydata as
+/// written by [`write_vtk`]. Lines starting with `#` (outside VTK) and blank lines are
+/// skipped. See [`Columns::Auto`] and [`Scale::Auto`] for the detection rules; the result
+/// says what was detected.
+pub fn read_aggregate(path: &Path, opts: &ReadOptions) -> Result<ReadAggregate, ReadError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| err(&name, 0, 0, ReadErrorKind::Io(e.to_string())))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let line = upto.iter().filter(|&&b| b == b'\n').count() + 1;
+        err(&name, line, 0, ReadErrorKind::Io("not UTF-8 text".into()))
+    })?;
+    parse_aggregate(&text, &name, opts)
+}
+
+fn err(file: &str, line: usize, column: usize, kind: ReadErrorKind) -> ReadError {
+    ReadError { file: file.to_string(), line, column, kind }
+}
+
+fn number(file: &str, line: usize, column: usize, cell: &str) -> Result<f64, ReadError> {
+    let v: f64 = cell.parse().map_err(|_| err(file, line, column, ReadErrorKind::NotANumber(cell.to_string())))?;
+    if !v.is_finite() {
+        return Err(err(file, line, column, ReadErrorKind::NonFinite(cell.to_string())));
+    }
+    Ok(v)
+}
+
+/// [`read_aggregate`] on text already in memory; `name` is used in errors.
+pub fn parse_aggregate(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate, ReadError> {
+    let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+    if first.trim_start().to_ascii_lowercase().starts_with("# vtk") {
+        return parse_vtk(text, name, opts);
+    }
+    // Data lines: (line number, cells).
+    let mut rows: Vec<(usize, Vec<&str>)> = Vec::new();
+    let mut format = Format::Whitespace;
+    for (k, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let cells: Vec<&str> = if t.contains(',') {
+            format = Format::Csv;
+            t.split(',').map(str::trim).collect()
+        } else {
+            t.split_whitespace().collect()
+        };
+        rows.push((k + 1, cells));
+    }
+    // Optional header: all cells non-numeric.
+    let mut map: Option<[usize; 4]> = None; // indices of x, y, z, r
+    if let Some((line, cells)) = rows.first() {
+        if cells.iter().all(|c| c.parse::<f64>().is_err()) {
+            let mut m = [usize::MAX; 4];
+            for (ci, c) in cells.iter().enumerate() {
+                let key = c.trim_matches('"').to_ascii_lowercase();
+                let slot = match key.as_str() {
+                    "x" => 0,
+                    "y" => 1,
+                    "z" => 2,
+                    "r" | "radius" => 3,
+                    _ => {
+                        return Err(err(
+                            name,
+                            *line,
+                            ci + 1,
+                            ReadErrorKind::Format(format!("unknown header column {c:?} (expected x, y, z, r)")),
+                        ))
+                    }
+                };
+                m[slot] = ci;
+            }
+            if cells.len() != 4 || m.contains(&usize::MAX) {
+                return Err(err(
+                    name,
+                    *line,
+                    cells.len() + 1,
+                    ReadErrorKind::Format("header must name x, y, z and r once each".into()),
+                ));
+            }
+            map = Some(m);
+            rows.remove(0);
+        }
+    }
+    if rows.is_empty() {
+        return Err(err(name, text.lines().count().max(1), 0, ReadErrorKind::Empty));
+    }
+    let mut values: Vec<[f64; 4]> = Vec::with_capacity(rows.len());
+    for (line, cells) in &rows {
+        for (ci, c) in cells.iter().enumerate().take(4) {
+            if c.is_empty() {
+                return Err(err(
+                    name,
+                    *line,
+                    ci + 1,
+                    ReadErrorKind::MissingColumn { found: cells.iter().filter(|c| !c.is_empty()).count() },
+                ));
+            }
+        }
+        if cells.len() < 4 {
+            return Err(err(name, *line, cells.len() + 1, ReadErrorKind::MissingColumn { found: cells.len() }));
+        }
+        if cells.len() > 4 {
+            return Err(err(name, *line, 5, ReadErrorKind::ExtraColumn { found: cells.len() }));
+        }
+        let mut v = [0.0; 4];
+        for (ci, c) in cells.iter().enumerate() {
+            v[ci] = number(name, *line, ci + 1, c)?;
+        }
+        values.push(v);
+    }
+    // Column order.
+    let (columns, columns_detected) = match (map, opts.columns) {
+        (Some(_), _) => (Columns::Xyzr, false),
+        (None, Columns::Auto) => {
+            (detect_columns(&values).map_err(|m| err(name, rows[0].0, 0, ReadErrorKind::Ambiguous(m)))?, true)
+        }
+        (None, c) => (c, false),
+    };
+    let m = match (map, columns) {
+        (Some(m), _) => m,
+        (None, Columns::Rxyz) => [1, 2, 3, 0],
+        _ => [0, 1, 2, 3],
+    };
+    for ((line, _), v) in rows.iter().zip(&values) {
+        let r = v[m[3]];
+        if r <= 0.0 {
+            return Err(err(name, *line, m[3] + 1, ReadErrorKind::NonPositiveRadius(r)));
+        }
+    }
+    let radii: Vec<f64> = values.iter().map(|v| v[m[3]]).collect();
+    let (scale, factor, scale_detected) =
+        resolve_scale(&radii, opts).map_err(|msg| err(name, rows[0].0, m[3] + 1, ReadErrorKind::Ambiguous(msg)))?;
+    let positions = values.iter().map(|v| Vector3::new(v[m[0]], v[m[1]], v[m[2]]) * factor).collect();
+    let radii = radii.iter().map(|r| r * factor).collect();
+    Ok(ReadAggregate {
+        positions,
+        radii,
+        detected: Detected { format, columns, header: map.is_some(), columns_detected, scale, scale_detected, factor },
+    })
+}
+
+fn detect_columns(values: &[[f64; 4]]) -> Result<Columns, String> {
+    let positive = |c: usize| values.iter().all(|v| v[c] > 0.0);
+    let constant = |c: usize| values.iter().all(|v| v[c] == values[0][c]);
+    let (p0, p3) = (positive(0), positive(3));
+    if p0 != p3 {
+        return Ok(if p3 { Columns::Xyzr } else { Columns::Rxyz });
+    }
+    if values.len() > 1 {
+        let (c0, c3) = (constant(0), constant(3));
+        if c0 != c3 {
+            return Ok(if c3 { Columns::Xyzr } else { Columns::Rxyz });
+        }
+    }
+    Err("cannot tell whether the radius is the first or the last column; pass --columns xyzr or --columns rxyz".into())
+}
+
+fn resolve_scale(radii: &[f64], opts: &ReadOptions) -> Result<(Scale, f64, bool), String> {
+    match opts.scale {
+        Scale::Metres => Ok((Scale::Metres, 1.0, false)),
+        Scale::Radius => Ok((Scale::Radius, opts.primary_radius, false)),
+        Scale::Auto => {
+            let mut r = radii.to_vec();
+            r.sort_unstable_by(f64::total_cmp);
+            let med = r[r.len() / 2];
+            if (0.05..=50.0).contains(&med) {
+                Ok((Scale::Radius, opts.primary_radius, true))
+            } else if med < 1e-4 {
+                Ok((Scale::Metres, 1.0, true))
+            } else {
+                Err(format!(
+                    "cannot tell the unit from a median radius of {med}; pass --scale metres or --scale radius"
+                ))
+            }
+        }
+    }
+}
+
+fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate, ReadError> {
+    // Tokens with their line numbers, skipping the two header lines (version, title).
+    let mut lines = text.lines().enumerate().skip_while(|(_, l)| l.trim().is_empty());
+    lines.next(); // "# vtk DataFile Version x"
+    lines.next(); // title
+    let mut toks: Vec<(usize, &str)> = Vec::new();
+    for (k, l) in lines {
+        toks.extend(l.split_whitespace().map(|t| (k + 1, t)));
+    }
+    let last_line = text.lines().count().max(1);
+    let end = |what: &str| err(name, last_line, 0, ReadErrorKind::Format(format!("unexpected end of file: {what}")));
+    let find =
+        |key: &str, from: usize| toks[from..].iter().position(|t| t.1.eq_ignore_ascii_case(key)).map(|p| p + from);
+    if let Some(&(line, t)) = toks.first() {
+        if !t.eq_ignore_ascii_case("ASCII") {
+            return Err(err(name, line, 1, ReadErrorKind::Format(format!("only ASCII VTK is supported, found {t:?}"))));
+        }
+    }
+    if let Some(i) = find("DATASET", 0) {
+        if let Some(&(line, t)) = toks.get(i + 1) {
+            if !t.eq_ignore_ascii_case("POLYDATA") && !t.eq_ignore_ascii_case("UNSTRUCTURED_GRID") {
+                return Err(err(name, line, 2, ReadErrorKind::Format(format!("unsupported dataset {t:?}"))));
+            }
+        }
+    }
+    let pi = find("POINTS", 0).ok_or_else(|| end("no POINTS section"))?;
+    let &(pline, ncell) = toks.get(pi + 1).ok_or_else(|| end("POINTS count"))?;
+    let n: usize = ncell.parse().map_err(|_| err(name, pline, 2, ReadErrorKind::NotANumber(ncell.into())))?;
+    if n == 0 {
+        return Err(err(name, pline, 2, ReadErrorKind::Empty));
+    }
+    let mut coords = Vec::with_capacity(3 * n);
+    let mut k = pi + 3;
+    let on_line = |line: usize, k: usize| -> usize { toks[..k].iter().rev().take_while(|t| t.0 == line).count() + 1 };
+    for _ in 0..3 * n {
+        let &(line, t) = toks.get(k).ok_or_else(|| end("POINTS values"))?;
+        if t.parse::<f64>().is_err()
+            && t.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+            && !t.eq_ignore_ascii_case("nan")
+            && !t.eq_ignore_ascii_case("inf")
+        {
+            return Err(err(name, line, on_line(line, k), ReadErrorKind::MissingColumn { found: coords.len() % 3 }));
+        }
+        coords.push(number(name, line, on_line(line, k), t)?);
+        k += 1;
+    }
+    // The radius array: SCALARS <name containing "radius"> type [ncomp], LOOKUP_TABLE name.
+    let mut ri = None;
+    let mut s = k;
+    while let Some(i) = find("SCALARS", s) {
+        if toks.get(i + 1).is_some_and(|t| t.1.to_ascii_lowercase().contains("radius") || t.1.eq_ignore_ascii_case("r"))
+        {
+            ri = Some(i);
+            break;
+        }
+        s = i + 1;
+    }
+    let ri = ri.ok_or_else(|| end("no SCALARS radius array in POINT_DATA"))?;
+    let mut k = ri + 3;
+    if toks.get(k).is_some_and(|t| t.1.parse::<usize>().is_ok()) {
+        k += 1; // component count
+    }
+    if toks.get(k).is_some_and(|t| t.1.eq_ignore_ascii_case("LOOKUP_TABLE")) {
+        k += 2;
+    }
+    let mut radii = Vec::with_capacity(n);
+    let mut where_ = Vec::with_capacity(n);
+    for _ in 0..n {
+        let &(line, t) = toks.get(k).ok_or_else(|| end("radius values"))?;
+        let col = on_line(line, k);
+        let r = number(name, line, col, t)?;
+        if r <= 0.0 {
+            return Err(err(name, line, col, ReadErrorKind::NonPositiveRadius(r)));
+        }
+        radii.push(r);
+        where_.push((line, col));
+        k += 1;
+    }
+    let (scale, factor, scale_detected) =
+        resolve_scale(&radii, opts).map_err(|m| err(name, where_[0].0, where_[0].1, ReadErrorKind::Ambiguous(m)))?;
+    let positions = coords.chunks(3).map(|c| Vector3::new(c[0], c[1], c[2]) * factor).collect();
+    let radii = radii.into_iter().map(|r| r * factor).collect();
+    Ok(ReadAggregate {
+        positions,
+        radii,
+        detected: Detected {
+            format: Format::Vtk,
+            columns: Columns::Xyzr,
+            header: false,
+            columns_detected: false,
+            scale,
+            scale_detected,
+            factor,
+        },
+    })
+}

@@ -1,0 +1,167 @@
+//! Exact cases of the issue: one sphere, straight chains, a 2x2x2 block, two overlapping
+//! spheres, degenerate hulls; and the authors' reference aggregates.
+
+use analysis::io::{read_aggregate, ReadOptions};
+use analysis::*;
+use nalgebra::{Rotation3, Vector3};
+use std::f64::consts::PI;
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * b.abs().max(1.0)
+}
+
+fn chain(n: usize, r: f64, dir: Vector3<f64>) -> Vec<Vector3<f64>> {
+    let d = dir.normalize();
+    (0..n).map(|i| d * (2.0 * r * i as f64) + Vector3::new(0.3, -1.2, 2.5) * r).collect()
+}
+
+#[test]
+fn one_sphere_has_no_neighbours_and_unit_convexities() {
+    let p = [Vector3::new(1e-8, 2e-8, -3e-8)];
+    let r = [14e-9];
+    assert_eq!(coordination_number(&p, &r, 0.01), 0.0);
+    let c3 = convexity_3d(&p, &r).unwrap();
+    assert!(close(c3.value, 1.0, 1e-14), "{c3:?}");
+    assert!(close(c3.union_volume.value, 4.0 / 3.0 * PI * r[0].powi(3), 1e-14));
+    let c2 = convexity_2d(&p, &r).unwrap();
+    for v in [c2.xy.value, c2.xz.value, c2.yz.value, c2.mean] {
+        assert!(close(v, 1.0, 1e-14));
+    }
+    assert_eq!(radius_of_gyration(&p, &r), 0.0);
+}
+
+#[test]
+fn straight_chain_coordination_and_capsule_convexity() {
+    for n in [2usize, 3, 5, 10, 40] {
+        for dir in [Vector3::x(), Vector3::new(1.0, 2.0, -0.5)] {
+            let r = 14e-9;
+            let p = chain(n, r, dir);
+            let radii = vec![r; n];
+            let c = coordination_number(&p, &radii, 0.01);
+            assert!(close(c, 2.0 * (n as f64 - 1.0) / n as f64, 1e-14), "n={n} c={c}");
+            let c3 = convexity_3d(&p, &radii).unwrap();
+            let expect = n as f64 * (4.0 / 3.0) / (2.0 * (n as f64 - 1.0) + 4.0 / 3.0);
+            assert!(close(c3.value, expect, 1e-12), "n={n}: {} vs {expect}", c3.value);
+            assert_eq!(c3.union_volume.triple_overlaps, 0);
+            assert_eq!(c3.error, 0.0);
+        }
+    }
+}
+
+#[test]
+fn chain_along_x_projections() {
+    let n = 7;
+    let p = chain(n, 1.0, Vector3::x());
+    let c2 = convexity_2d(&p, &vec![1.0; n]).unwrap();
+    // xy and xz: n touching discs in a stadium of area 4 (n - 1) + pi; yz: all discs coincide.
+    let expect = n as f64 * PI / (4.0 * (n as f64 - 1.0) + PI);
+    assert!(close(c2.xy.value, expect, 1e-12), "{}", c2.xy.value);
+    assert!(close(c2.xz.value, expect, 1e-12));
+    assert!(close(c2.yz.value, 1.0, 1e-12), "{}", c2.yz.value);
+    assert!(close(c2.yz.union_area, PI, 1e-12));
+}
+
+#[test]
+fn block_2x2x2_has_coordination_3() {
+    let mut p = Vec::new();
+    for i in 0..2 {
+        for j in 0..2 {
+            for k in 0..2 {
+                p.push(Vector3::new(i as f64, j as f64, k as f64) * 2.0);
+            }
+        }
+    }
+    let r = vec![1.0; 8];
+    assert!(close(coordination_number(&p, &r, 0.01), 3.0, 1e-14));
+    // Hull of the spheres: cube of side 2 grown by 1: 8 + 6*4 + 3*pi*2 + 4/3 pi.
+    let hull = 8.0 + 24.0 + 6.0 * PI + 4.0 / 3.0 * PI;
+    let c3 = convexity_3d(&p, &r).unwrap();
+    assert!(close(c3.hull_volume.value, hull, 1e-12), "{:?}", c3.hull_volume);
+    assert!(close(c3.value, 8.0 * 4.0 / 3.0 * PI / hull, 1e-12));
+    // Each projection: a 2x2 square of touching discs, hull 4 + 8 + pi.
+    let c2 = convexity_2d(&p, &r).unwrap();
+    assert!(close(c2.mean, 4.0 * PI / (12.0 + PI), 1e-12), "{c2:?}");
+}
+
+#[test]
+fn two_overlapping_spheres_lens() {
+    for (r1, r2, d) in [(1.0, 1.0, 1.5), (1.0, 1.0, 0.3), (1.0, 0.6, 1.1), (2.0, 0.5, 1.6)] {
+        let p = [Vector3::zeros(), Vector3::new(d, 0.0, 0.0)];
+        let u = union_volume(&p, &[r1, r2]);
+        // Lens by direct integration of the two caps: h_i = cap heights.
+        let a = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+        let (h1, h2) = (r1 - a, r2 - (d - a));
+        let cap = |r: f64, h: f64| PI * h * h * (3.0 * r - h) / 3.0;
+        let lens = cap(r1, h1) + cap(r2, h2);
+        assert!(close(lens_volume(r1, r2, d), lens, 1e-13), "{r1} {r2} {d}");
+        let expect = 4.0 / 3.0 * PI * (r1.powi(3) + r2.powi(3)) - lens;
+        assert!(close(u.value, expect, 1e-13), "{} vs {expect}", u.value);
+        assert_eq!(u.triple_overlaps, 0);
+    }
+    // Contained sphere.
+    let u = union_volume(&[Vector3::zeros(), Vector3::new(0.2, 0.0, 0.0)], &[1.0, 0.5]);
+    assert!(close(u.value, 4.0 / 3.0 * PI, 1e-14));
+    // Equal radii closed form pi (4r + d)(2r - d)^2 / 12.
+    assert!(close(lens_volume(1.0, 1.0, 1.2), PI * 5.2 * 0.8 * 0.8 / 12.0, 1e-14));
+}
+
+#[test]
+fn degenerate_hulls_are_exact() {
+    // Two spheres: capsule.
+    let p = [Vector3::zeros(), Vector3::new(3.0, 4.0, 0.0)];
+    let h = hull_volume_spheres(&p, &[1.0, 1.0]);
+    assert!(close(h.value, PI * 5.0 + 4.0 / 3.0 * PI, 1e-13));
+    // Coplanar square of 4 (side 2, in a tilted plane): slab 2*A r + pi P r^2 / 2 + 4/3 pi r^3.
+    let rot = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+    let sq: Vec<_> = [(0.0, 0.0), (2.0, 0.0), (0.0, 2.0), (2.0, 2.0), (1.0, 1.0)]
+        .iter()
+        .map(|&(x, y)| rot * Vector3::new(x, y, 0.0))
+        .collect();
+    let h = hull_volume_spheres(&sq, &[0.5; 5]);
+    let r: f64 = 0.5;
+    let expect = 2.0 * 4.0 * r + PI * 8.0 * r * r / 2.0 + 4.0 / 3.0 * PI * r.powi(3);
+    assert!(close(h.value, expect, 1e-12), "{} vs {expect}", h.value);
+    // Identical centres.
+    let h = hull_volume_spheres(&[Vector3::zeros(); 3], &[1.0; 3]);
+    assert!(close(h.value, 4.0 / 3.0 * PI, 1e-14));
+    let c = convexity_3d(&[Vector3::zeros(); 3], &[1.0; 3]).unwrap();
+    assert!(close(c.value, 1.0, 1e-12), "{c:?}");
+}
+
+#[test]
+fn authors_n150_reference_values() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/aggregates/authors_n150.txt");
+    let Ok(a) = read_aggregate(std::path::Path::new(path), &ReadOptions::default()) else {
+        eprintln!("skipping: {path} not present");
+        return;
+    };
+    assert_eq!(a.positions.len(), 150);
+    let r = 14e-9;
+    let rg = radius_of_gyration(&a.positions, &a.radii);
+    assert!((rg / r - 13.41).abs() < 0.005, "Rg/r = {}", rg / r);
+    let kf = fractal_prefactor(150, rg, r, 1.8);
+    assert!((kf - 1.401).abs() < 0.0005, "kf = {kf}");
+    // 150 pairs within 1 % of a diameter of touching.
+    assert_eq!(neighbour_pairs(&a.positions, &a.radii, 0.01).len(), 150);
+    assert!(close(coordination_number(&a.positions, &a.radii, 0.01), 2.0, 1e-14));
+    let m = analyze(&a.positions, &a.radii, &AnalysisOptions::default()).unwrap();
+    eprintln!("{m:#?}");
+    let df = m.fractal_dimension.unwrap();
+    assert!((df.value - 1.8).abs() < 0.15, "{df:?}");
+    assert!(df.std_error > 0.0 && df.std_error < 0.2, "{df:?}");
+}
+
+#[test]
+fn authors_fractal_dimension_near_1_8() {
+    for f in ["authors_n50", "authors_n150", "authors_n300"] {
+        let path = format!("{}/../../../shared/reference/aggregates/{f}.txt", env!("CARGO_MANIFEST_DIR"));
+        let Ok(a) = read_aggregate(std::path::Path::new(&path), &ReadOptions::default()) else {
+            eprintln!("skipping: {path} not present");
+            continue;
+        };
+        let df = fractal_dimension(&a.positions, &a.radii).unwrap();
+        assert!((df.value - 1.8).abs() < 0.12, "{f}: {df:?}");
+        let kf = fractal_prefactor(a.positions.len(), radius_of_gyration(&a.positions, &a.radii), 14e-9, 1.8);
+        assert!((kf - 1.4).abs() < 0.1, "{f}: kf = {kf}");
+    }
+}

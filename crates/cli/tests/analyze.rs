@@ -1,0 +1,179 @@
+//! `soot analyze` end to end: formats, detection, JSON shape, ensembles, errors.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn soot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_soot")).args(args).output().expect("run soot")
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+/// A straight chain of `n` touching spheres of radius 14 nm as the generator's CSV.
+fn chain_csv(n: usize) -> String {
+    let r = 14e-9;
+    let mut s = String::from("x,y,z,r\n");
+    for i in 0..n {
+        s.push_str(&format!("{:e},0,0,{:e}\n", 2.0 * r * i as f64, r));
+    }
+    s
+}
+
+const KEYS: [&str; 10] = [
+    "n",
+    "radius_of_gyration",
+    "coordination_number",
+    "convexity_3d",
+    "convexity_2d",
+    "convexity_2d_xy",
+    "convexity_2d_xz",
+    "convexity_2d_yz",
+    "fractal_prefactor",
+    "fractal_dimension",
+];
+
+#[test]
+fn json_for_one_csv_has_exactly_the_keys_and_exact_chain_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("chain.csv");
+    std::fs::write(&f, chain_csv(10)).unwrap();
+    let v = json(&soot(&["analyze", "--json", f.to_str().unwrap()]));
+    let obj = v.as_object().unwrap();
+    let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    let mut want = KEYS.to_vec();
+    want.sort_unstable();
+    assert_eq!(keys, want);
+    assert_eq!(v["n"], 10);
+    assert!((v["coordination_number"].as_f64().unwrap() - 1.8).abs() < 1e-12);
+    let c3 = 10.0 * (4.0 / 3.0) / (18.0 + 4.0 / 3.0);
+    assert!((v["convexity_3d"].as_f64().unwrap() - c3).abs() < 1e-12);
+    assert!((v["convexity_2d_yz"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    // Rg of 10 equally spaced points 2r apart: 2r sqrt((n^2 - 1) / 12).
+    let rg = 28e-9 * (99.0f64 / 12.0).sqrt();
+    assert!((v["radius_of_gyration"].as_f64().unwrap() - rg).abs() < 1e-20);
+}
+
+#[test]
+fn authors_file_is_detected_as_rxyz_in_radius_units() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/aggregates/authors_n150.txt");
+    if !Path::new(path).exists() {
+        eprintln!("skipping: {path} not present");
+        return;
+    }
+    let out = soot(&["analyze", "--json", path]);
+    let note = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(note.contains("r x y z (detected)") && note.contains("radius units"), "{note}");
+    let v = json(&out);
+    assert!((v["radius_of_gyration"].as_f64().unwrap() / 14e-9 - 13.41).abs() < 0.005);
+    assert!((v["fractal_prefactor"].as_f64().unwrap() - 1.401).abs() < 0.0005);
+    assert_eq!(v["coordination_number"].as_f64().unwrap(), 2.0);
+    // Table mode says what was detected.
+    let t = soot(&["analyze", path]);
+    assert!(t.status.success());
+    let s = String::from_utf8_lossy(&t.stdout);
+    assert!(s.contains("r x y z (detected)") && s.contains("authors_n150.txt"), "{s}");
+}
+
+#[test]
+fn several_files_and_directories_give_ensemble_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    for n in [4, 6, 8] {
+        std::fs::write(dir.path().join(format!("chain{n}.csv")), chain_csv(n)).unwrap();
+    }
+    std::fs::write(dir.path().join("README.md"), "not an aggregate").unwrap();
+    let v = json(&soot(&["analyze", "--json", dir.path().to_str().unwrap()]));
+    let files = v["files"].as_array().unwrap();
+    assert_eq!(files.len(), 3);
+    assert!(files[0]["path"].as_str().unwrap().ends_with("chain4.csv"));
+    assert_eq!(files[0]["metrics"].as_object().unwrap().len(), 10);
+    let c: Vec<f64> = [4.0, 6.0, 8.0].iter().map(|n: &f64| 2.0 * (n - 1.0) / n).collect();
+    let mean = c.iter().sum::<f64>() / 3.0;
+    let e = &v["ensemble"]["coordination_number"];
+    assert_eq!(e["n"], 3);
+    assert!((e["mean"].as_f64().unwrap() - mean).abs() < 1e-12);
+    let sd = (c.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+    assert!((e["sd"].as_f64().unwrap() - sd).abs() < 1e-12);
+    let h = 4.302_652_729_911_275 * sd / 3f64.sqrt();
+    assert!((e["ci95_high"].as_f64().unwrap() - (mean + h)).abs() < 1e-9);
+    assert_eq!(v["ensemble"].as_object().unwrap().len(), 10);
+    // Explicit files and a table.
+    let a = dir.path().join("chain4.csv");
+    let b = dir.path().join("chain6.csv");
+    let t = soot(&["analyze", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert!(t.status.success());
+    let s = String::from_utf8_lossy(&t.stdout);
+    assert!(s.contains("95% CI low") && s.contains("chain6.csv"), "{s}");
+}
+
+#[test]
+fn flags_override_detection() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("amb.txt");
+    // Both end columns constant: ambiguous without --columns.
+    std::fs::write(&f, "1 0 0 1\n1 2 0 1\n").unwrap();
+    let out = soot(&["analyze", f.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--columns"));
+    let v = json(&soot(&[
+        "analyze",
+        "--json",
+        "--columns",
+        "xyzr",
+        "--scale",
+        "radius",
+        "--radius",
+        "1e-8",
+        f.to_str().unwrap(),
+    ]));
+    // Spheres at x = 1 and 1 (y 0 and 2): touching, c = 1.
+    assert_eq!(v["coordination_number"].as_f64().unwrap(), 1.0);
+    assert!((v["radius_of_gyration"].as_f64().unwrap() - 1e-8).abs() < 1e-22);
+    // --gap widens the neighbour criterion.
+    std::fs::write(&f, "0 0 0 1\n2.1 0 0 1\n").unwrap();
+    let v = json(&soot(&["analyze", "--json", "--gap", "0.1", f.to_str().unwrap()]));
+    assert_eq!(v["coordination_number"].as_f64().unwrap(), 1.0);
+    let v = json(&soot(&["analyze", "--json", f.to_str().unwrap()]));
+    assert_eq!(v["coordination_number"].as_f64().unwrap(), 0.0);
+}
+
+fn expect_error(content: &str, name: &str, needle: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join(name);
+    std::fs::write(&f, content).unwrap();
+    let out = soot(&["analyze", f.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{content:?}");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains(&format!("{}:{needle}", f.display())), "{err} lacks {needle}");
+    assert!(!err.contains("panicked"));
+}
+
+#[test]
+fn malformed_inputs_exit_2_with_file_line_column() {
+    expect_error("x,y,z,r\n0,0,0,1.4e-8\n0,0,2.8e-8\n", "a.csv", "3:4: missing column");
+    expect_error("1 0 0 0\n1 2 abc 0\n", "b.txt", "2:3: not a number");
+    expect_error("1 0 0 0\n1 2 nan 0\n", "c.txt", "2:3: non-finite");
+    expect_error("x,y,z,r\n0,0,0,1.4e-8\n0,0,2.8e-8,-1.4e-8\n", "d.csv", "3:4: radius must be positive");
+    expect_error("", "e.txt", "1:0: no spheres");
+    let out = soot(&["analyze", "/nonexistent/agg.csv"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = soot(&["analyze", "--radius", "-1", "/nonexistent/agg.csv"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn reads_vtk() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("a.vtk");
+    let vtk = "# vtk DataFile Version 3.0\nagg\nASCII\nDATASET POLYDATA\nPOINTS 2 double\n0 0 0\n2.8e-8 0 0\nVERTICES 2 4\n1 0\n1 1\nPOINT_DATA 2\nSCALARS radius double 1\nLOOKUP_TABLE default\n1.4e-8\n1.4e-8\n";
+    std::fs::write(&f, vtk).unwrap();
+    let v = json(&soot(&["analyze", "--json", f.to_str().unwrap()]));
+    assert_eq!(v["n"], 2);
+    assert_eq!(v["coordination_number"].as_f64().unwrap(), 1.0);
+    assert!((v["convexity_3d"].as_f64().unwrap() - (8.0 / 3.0) / (2.0 + 4.0 / 3.0)).abs() < 1e-12);
+    assert!(v["fractal_dimension"].is_null());
+}
