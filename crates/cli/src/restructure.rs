@@ -1,12 +1,195 @@
-//! `soot restructure` (in progress).
+//! `soot restructure`: capillary compaction of an aggregate (paper section 3.2).
+//!
+//! Parse (clap [`Args`]) → resolve (a validated [`config::Config`]: paper
+//! defaults, then `--config FILE`, then flags) → run ([`run::start`] or
+//! [`run::resume`]). Only this module knows about clap.
+//!
+//! Outputs in the run directory: `config.toml` (the resolved configuration),
+//! `initial.csv` and `final.csv` (`x,y,z,r`, metres), `timeseries.csv`,
+//! `summary.json`, with `--vtk-every` `vtk/step_*.vtp` and `restructure.pvd`,
+//! with `--plot` `plot.png`, with `--checkpoint-every`/`--max-steps`
+//! `checkpoint.bin`; after a guard stop `last_good.csv` and `last_good.vtp`.
+//!
+//! Exit codes: 0 success, 2 bad input (flags, configuration, aggregate file,
+//! a time step above the critical one without `--force`), 1 a run stopped by
+//! its guard or an I/O failure while running.
+
+mod checkpoint;
+mod config;
+mod outputs;
+mod run;
 
 use crate::output::CliError;
+use config::{Config, Overrides};
+use std::path::{Path, PathBuf};
 
-/// Flags of `soot restructure`.
-#[derive(clap::Args)]
-pub struct Args {}
+/// Flags of `soot restructure`. With none, runs the paper's scene (dt 5e-15 s,
+/// 5e-8 s, psi 1e-9 N) on a generated N = 150, Df 1.8, kf 1.4 aggregate
+/// (seed 1) with no necks.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// TOML configuration (sections [restructuring], [aggregate], [particle],
+    /// [neighbor_list], [friction], [bond], [vdw], [capillary], [analysis],
+    /// [guard], [steady], [output]; see --print-config). Unknown keys are errors.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Fraction of touching pairs joined by necks, in [0, 1].
+    #[arg(long, value_name = "F")]
+    pub necking: Option<f64>,
+    /// Time step, s.
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+    /// Simulated duration, s.
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Capillary force magnitude psi, N.
+    #[arg(long, value_name = "N")]
+    pub psi: Option<f64>,
+    /// Seed of the generated aggregate and of the neck choice.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Primary particles of the generated aggregate.
+    #[arg(long, conflicts_with = "aggregate")]
+    pub n: Option<usize>,
+    /// Fractal dimension of the generated aggregate.
+    #[arg(long, conflicts_with = "aggregate")]
+    pub df: Option<f64>,
+    /// Fractal prefactor of the generated aggregate.
+    #[arg(long, conflicts_with = "aggregate")]
+    pub kf: Option<f64>,
+    /// Aggregate file instead of a generated one (CSV x,y,z,r, whitespace
+    /// columns x y z r or r x y z in metres or radius units, legacy VTK).
+    #[arg(long, value_name = "FILE")]
+    pub aggregate: Option<PathBuf>,
+    /// Output directory (default: a new folder under runs/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Time-series intervals over the run (rows = samples + 1).
+    #[arg(long, value_name = "K")]
+    pub samples: Option<u64>,
+    /// Write a VTK snapshot every K steps (plus restructure.pvd for ParaView).
+    #[arg(long, value_name = "K")]
+    pub vtk_every: Option<u64>,
+    /// Draw plot.png of coordination number and convexity against time.
+    #[arg(long)]
+    pub plot: bool,
+    /// Write checkpoint.bin every K steps.
+    #[arg(long, value_name = "K")]
+    pub checkpoint_every: Option<u64>,
+    /// Stop after K steps in this invocation, writing a checkpoint (continue with --resume).
+    #[arg(long, value_name = "K")]
+    pub max_steps: Option<u64>,
+    /// Continue the run whose checkpoint is in DIR (writes its outputs there).
+    #[arg(long, value_name = "DIR", conflicts_with_all = [
+        "config", "necking", "dt", "duration", "psi", "seed", "n", "df", "kf", "aggregate",
+        "out", "samples", "vtk_every", "plot", "checkpoint_every", "until_steady",
+    ])]
+    pub resume: Option<PathBuf>,
+    /// Stop early once coordination number and 3D convexity are steady ([steady] section).
+    #[arg(long)]
+    pub until_steady: bool,
+    /// Run even with a time step above the critical one.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the full resolved configuration as TOML and exit.
+    #[arg(long)]
+    pub print_config: bool,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl Args {
+    fn overrides(&self) -> Overrides {
+        Overrides {
+            necking: self.necking,
+            dt: self.dt,
+            duration: self.duration,
+            psi: self.psi,
+            seed: self.seed,
+            n: self.n,
+            df: self.df,
+            kf: self.kf,
+            aggregate: self.aggregate.clone(),
+            samples: self.samples,
+            vtk_every: self.vtk_every,
+            checkpoint_every: self.checkpoint_every,
+            plot: self.plot,
+            until_steady: self.until_steady,
+        }
+    }
+}
+
+/// Defaults, then the configuration file, then the flags; validated.
+fn resolve(args: &Args) -> Result<Config, CliError> {
+    let mut cfg = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+            config::parse_toml(&text, path).map_err(CliError::usage)?
+        }
+        None => Config::default(),
+    };
+    cfg.apply(&args.overrides());
+    cfg.resolve().map_err(|e| CliError::usage(format!("invalid configuration: {e}")))
+}
+
+/// Files that mark a directory as holding a run.
+const RUN_MARKERS: &[&str] = &["summary.json", "timeseries.csv", "checkpoint.bin", "config.toml"];
+
+/// The output directory: `--out` (refused when it already holds a run), or
+/// a new `runs/restructure-...-NNN` that never overwrites anything.
+fn out_dir(args: &Args, cfg: &Config) -> Result<PathBuf, CliError> {
+    if let Some(dir) = &args.out {
+        if let Some(m) = RUN_MARKERS.iter().find(|m| dir.join(m).exists()) {
+            return Err(CliError::usage(format!(
+                "{} already holds a run ({m} exists): choose another --out, or continue it with --resume {}",
+                dir.display(),
+                dir.display()
+            )));
+        }
+        return Ok(dir.clone());
+    }
+    let runs = Path::new("runs");
+    std::fs::create_dir_all(runs).map_err(|e| CliError::usage(format!("cannot create runs/: {e}")))?;
+    let what = match &cfg.aggregate.file {
+        Some(f) => f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "file".into()),
+        None => format!("n{}-seed{}", cfg.aggregate.n, cfg.restructuring.seed),
+    };
+    for k in 1..100_000u32 {
+        let dir = runs.join(format!("restructure-{what}-necking{}-{k:03}", cfg.restructuring.necking));
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(CliError::usage(format!("cannot create {}: {e}", dir.display()))),
+        }
+    }
+    Err(CliError::usage("runs/ holds too many restructure runs of this kind; pass --out DIR"))
+}
 
 /// Run `soot restructure`.
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err(CliError::usage("`restructure` is not implemented yet"))
+pub fn run(args: Args) -> Result<(), CliError> {
+    let opts = run::RunOptions { force: args.force, max_steps: args.max_steps, progress: !args.quiet };
+    if let Some(dir) = &args.resume {
+        let path = dir.join(checkpoint::FILE);
+        let bytes = std::fs::read(&path).map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+        let ck = checkpoint::decode(&bytes, &path).map_err(CliError::usage)?;
+        if args.print_config {
+            print!("{}", ck.config_toml);
+            return Ok(());
+        }
+        return run::resume(ck, dir, &opts);
+    }
+    let cfg = resolve(&args)?;
+    if args.print_config {
+        print!("{}", cfg.to_toml());
+        return Ok(());
+    }
+    // Validate everything that can be checked without the aggregate before creating a folder.
+    let out = out_dir(&args, &cfg)?;
+    let result = run::start(cfg, &out, &opts);
+    if result.is_err() && args.out.is_none() {
+        // Do not leave an empty default folder behind after a refused start.
+        let _ = std::fs::remove_dir(&out);
+    }
+    result
 }

@@ -75,12 +75,21 @@ impl NeighborList {
         if n < 2 {
             return;
         }
-        let (mut lo, mut hi) = (pos[0], pos[0]);
-        for p in pos {
+        // Bin finite positions only: a particle with a non-finite coordinate
+        // (a blown-up run, caught by the scene's guard) has no neighbours.
+        let finite = |p: &Vec3| p.iter().all(|c| c.is_finite());
+        let Some(first) = pos.iter().find(|p| finite(p)) else {
+            return;
+        };
+        let (mut lo, mut hi) = (*first, *first);
+        for p in pos.iter().filter(|p| finite(p)) {
             lo = lo.inf(p);
             hi = hi.sup(p);
         }
         let ext = hi - lo;
+        if !ext.iter().all(|e| e.is_finite()) {
+            return;
+        }
         // Cell side >= Verlet radius; coarsen so the dense grid holds at most ~4N + 64 cells.
         let mut side = self.verlet_radius;
         let max_cells = (4 * n + 64) as f64;
@@ -102,6 +111,7 @@ impl NeighborList {
             [0, 1, 2].map(|k| (((p[k] - lo[k]) * inv) as usize).min(dims[k] - 1))
         };
         for p in pos {
+            // Non-finite coordinates saturate to cell 0 here; they are skipped below.
             let c = coord(p);
             let id = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
             s.cell_of.push(id as u32);
@@ -120,6 +130,9 @@ impl NeighborList {
         let rv2 = self.verlet_radius * self.verlet_radius;
         let mut row: Vec<u32> = Vec::new();
         for i in 0..n {
+            if !finite(&pos[i]) {
+                continue;
+            }
             let c = coord(&pos[i]);
             row.clear();
             for dz in -1i64..=1 {
@@ -139,6 +152,7 @@ impl NeighborList {
                         }
                         let id = ((z as usize * dims[1]) + y as usize) * dims[0] + x as usize;
                         for &j in &s.sorted[s.start[id] as usize..s.start[id + 1] as usize] {
+                            // A NaN distance fails the comparison, so non-finite partners drop out.
                             if j as usize > i && (pos[j as usize] - pos[i]).norm_squared() < rv2 {
                                 row.push(j);
                             }
@@ -186,6 +200,16 @@ mod tests {
             nl.build(&pos);
             assert_eq!(nl.pairs, brute(&pos, 1.0), "n = {n}, box = {box_side}");
         }
+    }
+
+    #[test]
+    fn non_finite_positions_terminate_and_drop_out() {
+        let pos = vec![Vec3::zeros(), Vec3::new(0.5, 0.0, 0.0), Vec3::new(f64::NAN, 0.0, 0.0), Vec3::new(f64::INFINITY, 1.0, 0.0)];
+        let mut nl = NeighborList::new(1.0, 0.1, 20);
+        nl.build(&pos);
+        assert_eq!(nl.pairs, vec![[0, 1]]);
+        nl.build(&[Vec3::new(f64::NAN, 0.0, 0.0); 3]);
+        assert!(nl.pairs.is_empty());
     }
 
     #[test]

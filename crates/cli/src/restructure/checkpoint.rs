@@ -1,0 +1,115 @@
+//! Checkpoints: everything a run needs to continue bit-identically, as
+//! bincode behind a magic header. The configuration travels as its TOML text
+//! (the same text `--print-config` prints), so the models are rebuilt from it.
+
+use super::outputs::{Morph, Row, Snapshot};
+use dem_core::{Particles, SceneState};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// First bytes of a checkpoint file (name and format version).
+const MAGIC: &[u8; 8] = b"SOOTRCK1";
+
+/// File name of the checkpoint inside the output directory.
+pub const FILE: &str = "checkpoint.bin";
+
+/// Where the aggregate came from (for the summary).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Source {
+    /// `generated` or `file`.
+    pub kind: String,
+    /// Human-readable details (generator parameters, or file and detected format).
+    pub detail: String,
+}
+
+/// Progress of a run besides the particle and scene state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    /// Time-series rows recorded so far.
+    pub rows: Vec<Row>,
+    /// Morphology at t = 0.
+    pub initial: Morph,
+    /// Index of the next time-series sample (0..=samples).
+    pub next_sample: u64,
+    /// VTK snapshots written so far.
+    pub snapshots: Vec<Snapshot>,
+    /// Wall time of earlier invocations, s.
+    pub wall_seconds: f64,
+    /// Neck candidates (touching pairs) found at the start.
+    pub neck_candidates: usize,
+    /// Necks created at the start.
+    pub necks: usize,
+    /// Aggregate source.
+    pub source: Source,
+    /// Whether the time step was accepted with `--force` above the critical one.
+    pub forced: bool,
+}
+
+/// A saved run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The resolved configuration as TOML.
+    pub config_toml: String,
+    /// Particle state.
+    pub particles: Particles,
+    /// Interaction state (time, step, neighbour list, histories, bonds).
+    pub scene: SceneState,
+    /// Outputs so far.
+    pub progress: Progress,
+}
+
+/// Encode a checkpoint.
+pub fn encode(ck: &Checkpoint) -> Result<Vec<u8>, String> {
+    let mut out = MAGIC.to_vec();
+    out.extend(bincode::serde::encode_to_vec(ck, bincode::config::standard()).map_err(|e| format!("cannot encode checkpoint: {e}"))?);
+    Ok(out)
+}
+
+/// Decode a checkpoint; `name` is used in errors.
+pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(format!("{}: not a `soot restructure` checkpoint (or from an incompatible version)", name.display()));
+    }
+    let (ck, used): (Checkpoint, usize) = bincode::serde::decode_from_slice(&bytes[MAGIC.len()..], bincode::config::standard())
+        .map_err(|e| format!("{}: corrupt or incompatible checkpoint: {e}", name.display()))?;
+    if used != bytes.len() - MAGIC.len() {
+        return Err(format!("{}: corrupt checkpoint ({} trailing bytes)", name.display(), bytes.len() - MAGIC.len() - used));
+    }
+    Ok(ck)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dem_core::{Inertia, Vec3};
+
+    #[test]
+    fn round_trip_and_rejects_garbage() {
+        let p = Particles::new(vec![Vec3::zeros(), Vec3::new(3e-8, 0.0, 0.0)], vec![14e-9; 2], 1700.0, Inertia::Solid).unwrap();
+        let scene = dem_core::Scene::new(vec![], dem_core::BondList::default(), 7e-8, 20, &p).unwrap();
+        let m = Morph { coordination_number: 0.0, convexity_3d: 0.5, convexity_2d: 0.6, radius_of_gyration: 1.5e-8 };
+        let ck = Checkpoint {
+            config_toml: "[restructuring]\n".into(),
+            particles: p,
+            scene: scene.state.clone(),
+            progress: Progress {
+                rows: vec![],
+                initial: m,
+                next_sample: 1,
+                snapshots: vec![],
+                wall_seconds: 1.0,
+                neck_candidates: 0,
+                necks: 0,
+                source: Source { kind: "generated".into(), detail: String::new() },
+                forced: false,
+            },
+        };
+        let bytes = encode(&ck).unwrap();
+        // Scratch fields (the dashpot velocities) are not saved: compare what is.
+        let back = decode(&bytes, Path::new("c")).unwrap();
+        assert_eq!(encode(&back).unwrap(), bytes);
+        assert_eq!((back.particles.pos, back.scene, back.progress), (ck.particles.pos.clone(), ck.scene.clone(), ck.progress.clone()));
+        assert!(decode(b"hello", Path::new("c")).unwrap_err().contains("not a"));
+        assert!(decode(&bytes[..bytes.len() - 3], Path::new("c")).unwrap_err().contains("corrupt"));
+    }
+}

@@ -1,0 +1,852 @@
+//! The restructuring scene: build it from a resolved [`Config`], step it
+//! with velocity Verlet, observe it (time series, VTK, checkpoints), guard
+//! it, and write the outputs.
+
+use super::checkpoint::{self, Checkpoint, Progress, Source};
+use super::config::{ColumnsCfg, Config, UnitsCfg};
+use super::outputs::{self, Morph, Row, Snapshot};
+use crate::output::{write_atomic, CliError};
+use contact_models::{select_necks, Capillary, ElasticBond, Hamaker, LudingFriction, NeckRule};
+use dem_core::{BondList, Integrator, PairModel, Particles, Scene, VelocityVerlet};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How to run (not part of the physics: never saved in a checkpoint).
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Run even when dt exceeds the critical time step.
+    pub force: bool,
+    /// Stop after this many steps in this invocation, writing a checkpoint.
+    pub max_steps: Option<u64>,
+    /// Show the progress bar (on stderr, only when it is a terminal).
+    pub progress: bool,
+}
+
+/// The aggregate the run starts from.
+struct Start {
+    pos: Vec<dem_core::Vec3>,
+    radii: Vec<f64>,
+    source: Source,
+}
+
+fn load_aggregate(cfg: &Config) -> Result<Start, CliError> {
+    let a = &cfg.aggregate;
+    match &a.file {
+        Some(path) => {
+            let opts = analysis::io::ReadOptions {
+                columns: match a.columns {
+                    ColumnsCfg::Auto => analysis::io::Columns::Auto,
+                    ColumnsCfg::Xyzr => analysis::io::Columns::Xyzr,
+                    ColumnsCfg::Rxyz => analysis::io::Columns::Rxyz,
+                },
+                scale: match a.units {
+                    UnitsCfg::Auto => analysis::io::Scale::Auto,
+                    UnitsCfg::Metres => analysis::io::Scale::Metres,
+                    UnitsCfg::Radius => analysis::io::Scale::Radius,
+                },
+                primary_radius: cfg.particle.radius,
+            };
+            let agg = analysis::io::read_aggregate(path, &opts).map_err(|e| CliError::usage(format!("cannot read the aggregate: {e}")))?;
+            let detail = format!("{} ({}, {} spheres)", path.display(), agg.detected, agg.positions.len());
+            Ok(Start { pos: agg.positions, radii: agg.radii, source: Source { kind: "file".into(), detail } })
+        }
+        None => {
+            let params = fractal_gen::Params::new(a.n, a.df, a.kf).with_seed(cfg.restructuring.seed).with_radius(cfg.particle.radius);
+            let agg = fractal_gen::generate(&params).map_err(|e| CliError::usage(format!("cannot generate the aggregate: {e}")))?;
+            let detail = format!(
+                "fractal-gen N = {}, Df = {}, kf = {}, r = {:e} m, seed {}",
+                a.n, a.df, a.kf, cfg.particle.radius, cfg.restructuring.seed
+            );
+            Ok(Start { pos: agg.positions, radii: agg.radii, source: Source { kind: "generated".into(), detail } })
+        }
+    }
+}
+
+/// The models the scene needs: bonds only with necks, van der Waals and
+/// capillary only with non-zero strength; frictional contact always.
+fn build_models(cfg: &Config, with_bonds: bool) -> Result<Vec<Box<dyn PairModel>>, CliError> {
+    let bad = |e: contact_models::ParamError| CliError::usage(format!("invalid parameter {e}"));
+    let mut models: Vec<Box<dyn PairModel>> = Vec::new();
+    if with_bonds {
+        models.push(Box::new(ElasticBond::new(cfg.bond.params()).map_err(bad)?));
+    }
+    models.push(Box::new(LudingFriction::new(cfg.friction).map_err(bad)?));
+    // Construct even the disabled ones so their parameters are validated.
+    let vdw = Hamaker::new(cfg.vdw).map_err(bad)?;
+    if cfg.vdw.hamaker_particle > 0.0 {
+        models.push(Box::new(vdw));
+    }
+    let cap = Capillary::new(cfg.capillary).map_err(bad)?;
+    if cfg.capillary.psi > 0.0 {
+        models.push(Box::new(cap));
+    }
+    Ok(models)
+}
+
+fn build_scene(cfg: &Config, bonds: BondList, p: &Particles) -> Result<Scene, CliError> {
+    let models = build_models(cfg, !bonds.is_empty())?;
+    Scene::new(models, bonds, cfg.neighbor_list.verlet_radius, cfg.neighbor_list.update_period, p)
+        .map_err(|e| CliError::usage(format!("cannot build the scene: {e} (neighbor_list.verlet_radius)")))
+}
+
+/// Critical time step of velocity Verlet for the stiffest spring alone
+/// (the core's estimate: stability limit / largest pair frequency), s.
+fn spring_critical_dt(scene: &Scene, p: &Particles) -> f64 {
+    let w = scene.max_pair_frequency(p);
+    if w > 0.0 {
+        VelocityVerlet.stability_limit() / w
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Whether velocity Verlet, as dem-core implements it (dashpots see the
+/// predicted velocity v + a dt / 2), is stable for x'' = -w^2 x - l v at
+/// `w = omega dt`, `h = lambda dt`. The step is linear in (x / dt, v, a dt):
+/// its amplification matrix must have every eigenvalue inside the unit
+/// circle (Jury's test on the characteristic cubic, see the `verlet_stable`
+/// tests for the known limits omega dt = 2 and lambda dt = 1).
+fn verlet_stable(w: f64, h: f64) -> bool {
+    let w2 = w * w;
+    let m = [[1.0, 1.0, 0.5], [-0.5 * w2, 1.0 - 0.5 * (w2 + h), 0.5 - 0.25 * w2 - 0.5 * h], [-w2, -w2 - h, -0.5 * w2 - h]];
+    let tr = m[0][0] + m[1][1] + m[2][2];
+    let minors =
+        (m[0][0] * m[1][1] - m[0][1] * m[1][0]) + (m[0][0] * m[2][2] - m[0][2] * m[2][0]) + (m[1][1] * m[2][2] - m[1][2] * m[2][1]);
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    // p(z) = z^3 + a2 z^2 + a1 z + a0
+    let (a2, a1, a0) = (-tr, minors, -det);
+    let p1 = 1.0 + a2 + a1 + a0;
+    let pm1 = -1.0 + a2 - a1 + a0;
+    // Non-strict with a rounding tolerance: undamped springs put the
+    // eigenvalues on the unit circle, which is bounded (stable).
+    let eps = 1e-12;
+    p1 > -eps && pm1 < eps && a0.abs() <= 1.0 + eps && (a0 * a0 - 1.0).abs() >= (a0 * a2 - a1).abs() - eps
+}
+
+/// Largest stable dt for one spring-dashpot of angular frequency `omega`
+/// (rad/s) and damping rate `lambda` (1/s), by bisection.
+fn oscillator_critical_dt(omega: f64, lambda: f64) -> f64 {
+    if omega <= 0.0 && lambda <= 0.0 {
+        return f64::INFINITY;
+    }
+    // Springs alone are stable below 2 / omega, dashpots alone below 1 / lambda.
+    let mut hi = f64::INFINITY;
+    if omega > 0.0 {
+        hi = hi.min(2.0 / omega);
+    }
+    if lambda > 0.0 {
+        hi = hi.min(1.0 / lambda);
+    }
+    hi *= 1.0 + 1e-9;
+    let mut lo = 0.0;
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if verlet_stable(omega * mid, lambda * mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Largest number of equal spheres touching one sphere (the kissing number):
+/// bounds the contacts per particle.
+const MAX_CONTACTS: f64 = 12.0;
+
+/// Anderson-Morley bound on the largest eigenvalue of the graph Laplacian,
+/// max over edges of deg(i) + deg(j), divided by its value 2 for a single pair:
+/// how much stiffer (and more damped) the stiffest collective mode of a
+/// network of identical springs is than one isolated pair.
+fn network_factor(n: usize, edges: &[[u32; 2]]) -> f64 {
+    let mut deg = vec![0u32; n];
+    for &[i, j] in edges {
+        deg[i as usize] += 1;
+        deg[j as usize] += 1;
+    }
+    edges.iter().map(|&[i, j]| (deg[i as usize] + deg[j as usize]) as f64 / 2.0).fold(0.0, f64::max)
+}
+
+/// Critical time step with the dashpots and the network included. For each
+/// degree of freedom (normal, tangential, rolling, torsion), the effective
+/// inverse mass `s` of two of the lightest particles (as in
+/// `Scene::max_pair_frequency`) gives omega^2 = k s and lambda = gamma s for
+/// one pair; a network multiplies both by its [`network_factor`]: the bond
+/// graph for the necks, `MAX_CONTACTS` (every sphere touching 12 others) for
+/// the frictional contacts, which come and go. The paper's bond dashpots are
+/// strongly overdamped, so they, not the springs, set the limit with necks.
+fn critical_dt(cfg: &Config, bonds: &[[u32; 2]], p: &Particles) -> f64 {
+    critical_dt_for(cfg, MAX_CONTACTS, network_factor(p.len(), bonds), p)
+}
+
+/// [`critical_dt`] with explicit network factors for contacts (`fc`) and bonds (`fb`).
+fn critical_dt_for(cfg: &Config, fc: f64, fb: f64, p: &Particles) -> f64 {
+    let (mut s_n, mut s_t, mut s_r) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..p.len() {
+        let lever = p.radius[i] * p.radius[i] * p.inv_inertia[i];
+        s_n = s_n.max(2.0 * p.inv_mass[i]);
+        s_t = s_t.max(2.0 * (p.inv_mass[i] + lever));
+        s_r = s_r.max(2.0 * lever);
+    }
+    let (f, b) = (&cfg.friction, &cfg.bond);
+    let dofs = [
+        (fc * f.k_n + fb * b.k_n, fc * f.gamma_n + fb * b.gamma_n, s_n),
+        (fc * f.k_t + fb * b.k_t, fc * f.gamma_t + fb * b.gamma_t, s_t),
+        (fc * f.k_r + fb * b.k_r, fc * f.gamma_r + fb * b.gamma_r, s_r),
+        (fc * f.k_o + fb * b.k_o, fc * f.gamma_o + fb * b.gamma_o, s_r),
+    ];
+    dofs.iter().map(|&(k, g, s)| oscillator_critical_dt((k * s).sqrt(), g * s)).fold(f64::INFINITY, f64::min)
+}
+
+/// `x` rounded down to two significant digits (a safe value to suggest).
+fn floor2(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let e = 10f64.powf(x.log10().floor() - 1.0);
+    let v = (x / e).floor() * e;
+    // Undo representation error upward (1.9e-14 printed, not 1.8999999e-14), never above x.
+    let r: f64 = format!("{v:.1e}").parse().unwrap_or(v);
+    if r <= x {
+        r
+    } else {
+        v
+    }
+}
+
+fn check_dt(dt: f64, dt_crit: f64, force: bool) -> Result<(), CliError> {
+    if dt > dt_crit && !force {
+        return Err(CliError::usage(format!(
+            "time step dt = {dt:e} s exceeds the critical time step {dt_crit:e} s of velocity Verlet for the stiffest spring-dashpot; \
+             use --dt {:e} or smaller (or --force to run anyway)",
+            floor2(dt_crit)
+        )));
+    }
+    Ok(())
+}
+
+/// Largest overlap of listed pairs as a fraction of the smaller radius, with the pair.
+fn max_overlap(pos: &[dem_core::Vec3], radii: &[f64], pairs: &[[u32; 2]]) -> (f64, u32, u32, f64) {
+    let mut worst = (0.0, 0, 0, 0.0);
+    for &[i, j] in pairs {
+        let (iu, ju) = (i as usize, j as usize);
+        let ov = radii[iu] + radii[ju] - (pos[ju] - pos[iu]).norm();
+        let frac = ov / radii[iu].min(radii[ju]);
+        if frac > worst.0 {
+            worst = (frac, i, j, ov);
+        }
+    }
+    worst
+}
+
+/// Step of sample `k` of `samples` over `total` steps (rounded to the nearest step).
+fn sample_step(k: u64, samples: u64, total: u64) -> u64 {
+    ((2 * k as u128 * total as u128 + samples as u128) / (2 * samples as u128)) as u64
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, PartialEq)]
+enum Stop {
+    Duration,
+    Steady(String),
+    MaxSteps,
+    Guard(String),
+}
+
+impl Stop {
+    fn reason(&self) -> &'static str {
+        match self {
+            Stop::Duration => "duration",
+            Stop::Steady(_) => "steady",
+            Stop::MaxSteps => "max_steps",
+            Stop::Guard(_) => "guard",
+        }
+    }
+    fn describe(&self, total: u64) -> String {
+        match self {
+            Stop::Duration => format!("the configured duration ({total} steps) was reached"),
+            Stop::Steady(m) => m.clone(),
+            Stop::MaxSteps => "--max-steps reached: the run is paused; continue it with --resume".to_string(),
+            Stop::Guard(m) => m.clone(),
+        }
+    }
+}
+
+/// A run in progress.
+struct Sim {
+    cfg: Config,
+    out: PathBuf,
+    p: Particles,
+    scene: Scene,
+    integ: VelocityVerlet,
+    prog: Progress,
+    dt_crit: f64,
+    total: u64,
+    /// State at the last passed guard check.
+    last_good: Particles,
+    last_good_step: u64,
+    last_good_time: f64,
+    written: Vec<String>,
+}
+
+impl Sim {
+    fn dt(&self) -> f64 {
+        self.cfg.restructuring.dt
+    }
+
+    fn morph(&self) -> Result<Morph, CliError> {
+        outputs::morphology(&self.p.pos, &self.p.radius, self.cfg.analysis.neighbor_gap)
+            .map_err(|e| CliError::runtime(format!("morphology at step {}: {e}", self.scene.state.step)))
+    }
+
+    fn row(&self, morph: Morph) -> Row {
+        Row {
+            t: self.scene.state.step as f64 * self.dt(),
+            morph,
+            kinetic_energy: self.p.kinetic_translational() + self.p.kinetic_rotational(),
+            bonds: self.scene.state.bonds.len(),
+            contacts: self.scene.contact_count(),
+        }
+    }
+
+    fn write(&mut self, name: &str, bytes: &[u8]) -> Result<(), CliError> {
+        write_atomic(&self.out.join(name), bytes).map_err(|e| CliError::runtime(e.to_string()))?;
+        if !self.written.iter().any(|w| w == name) {
+            self.written.push(name.to_string());
+        }
+        Ok(())
+    }
+
+    fn likely_cause(&self) -> String {
+        let dt = self.dt();
+        if dt > self.dt_crit {
+            format!(
+                "likely cause: the time step dt = {dt:e} s exceeds the critical time step {:e} s (accepted with --force), \
+                 so the integration is unstable; use dt <= {:e} s",
+                self.dt_crit, self.dt_crit
+            )
+        } else {
+            format!(
+                "likely cause: the forces are too strong for the time step (dt = {dt:e} s, critical {:e} s) or a force parameter is out of range (capillary.psi, vdw.hamaker_particle, stiffnesses); \
+                 reduce dt or check the parameters",
+                self.dt_crit
+            )
+        }
+    }
+
+    /// The runtime guard: finite values, speeds and overlaps within bounds.
+    fn guard(&mut self) -> Result<(), String> {
+        let (step, t) = (self.scene.state.step, self.scene.state.step as f64 * self.dt());
+        if let Err(e) = self.scene.check_finite(&self.p) {
+            return Err(format!("guard: {e}; {}", self.likely_cause()));
+        }
+        let g = &self.cfg.guard;
+        let mut worst = (0.0f64, 0usize, "speed");
+        for i in 0..self.p.len() {
+            let v = self.p.vel[i].norm();
+            let w = self.p.omega[i].norm() * self.p.radius[i];
+            if v > worst.0 {
+                worst = (v, i, "speed");
+            }
+            if w > worst.0 {
+                worst = (w, i, "surface speed of rotation");
+            }
+        }
+        if worst.0 > g.max_speed {
+            return Err(format!(
+                "guard: particle {} has a {} of {:e} m/s at step {step} (t = {t:e} s), beyond the physical bound guard.max_speed = {:e} m/s; {}",
+                worst.1,
+                worst.2,
+                worst.0,
+                g.max_speed,
+                self.likely_cause()
+            ));
+        }
+        let (frac, i, j, ov) = max_overlap(&self.p.pos, &self.p.radius, &self.scene.state.neighbors.pairs);
+        if frac > g.max_overlap {
+            return Err(format!(
+                "guard: particles {i} and {j} overlap by {ov:e} m ({frac:.3} of the smaller radius) at step {step} (t = {t:e} s), \
+                 beyond the physical bound guard.max_overlap = {}; {}",
+                g.max_overlap,
+                self.likely_cause()
+            ));
+        }
+        self.last_good.clone_from(&self.p);
+        self.last_good_step = step;
+        self.last_good_time = t;
+        Ok(())
+    }
+
+    /// The cheap part of the guard, run after every step: speeds within the
+    /// bound and finite forces. A blow-up grows by orders of magnitude per
+    /// step; catching it here keeps non-finite positions out of the next
+    /// step (the neighbour-list build does not terminate on them).
+    fn quick_ok(&self) -> bool {
+        let v2 = self.cfg.guard.max_speed * self.cfg.guard.max_speed;
+        let p = &self.p;
+        (0..p.len()).all(|i| {
+            p.vel[i].norm_squared() <= v2
+                && p.omega[i].norm_squared() * (p.radius[i] * p.radius[i]) <= v2
+                && p.force[i].iter().all(|c| c.is_finite())
+                && p.torque[i].iter().all(|c| c.is_finite())
+        })
+    }
+
+    fn snapshot(&mut self) -> Result<(), CliError> {
+        let step = self.scene.state.step;
+        if self.prog.snapshots.last().is_some_and(|s| s.file.contains(&format!("{step:010}"))) {
+            return Ok(());
+        }
+        std::fs::create_dir_all(self.out.join("vtk"))
+            .map_err(|e| CliError::runtime(format!("cannot create {}/vtk: {e}", self.out.display())))?;
+        let file = format!("vtk/step_{step:010}.vtp");
+        let text = outputs::vtp(&self.p.pos, &self.p.radius, &self.p.vel, &self.p.omega, &self.scene.state.bonds.pairs);
+        write_atomic(&self.out.join(&file), text.as_bytes()).map_err(|e| CliError::runtime(e.to_string()))?;
+        self.prog.snapshots.push(Snapshot { t: step as f64 * self.dt(), file });
+        let index = outputs::pvd(&self.prog.snapshots);
+        self.write("restructure.pvd", index.as_bytes())
+    }
+
+    fn checkpoint(&mut self, wall_now: f64) -> Result<(), CliError> {
+        let mut prog = self.prog.clone();
+        prog.wall_seconds = wall_now;
+        let ck = Checkpoint { config_toml: self.cfg.to_toml(), particles: self.p.clone(), scene: self.scene.state.clone(), progress: prog };
+        let bytes = checkpoint::encode(&ck).map_err(CliError::runtime)?;
+        self.write(checkpoint::FILE, &bytes)
+    }
+
+    /// Record the samples due at the current step; returns a steady-state stop if reached.
+    fn sample_if_due(&mut self) -> Result<Option<Stop>, CliError> {
+        let samples = self.cfg.output.samples;
+        let step = self.scene.state.step;
+        let k = self.prog.next_sample;
+        if k > samples || sample_step(k, samples, self.total) != step {
+            return Ok(None);
+        }
+        let m = self.morph()?;
+        let row = self.row(m);
+        self.prog.rows.push(row);
+        while self.prog.next_sample <= samples && sample_step(self.prog.next_sample, samples, self.total) <= step {
+            self.prog.next_sample += 1;
+        }
+        Ok(self.steady_check())
+    }
+
+    fn steady_check(&self) -> Option<Stop> {
+        let s = &self.cfg.steady;
+        let last = self.prog.rows.last()?;
+        if !s.enabled || last.t < s.window {
+            return None;
+        }
+        let from = last.t - s.window * (1.0 + 1e-9);
+        let win: Vec<&Row> = self.prog.rows.iter().filter(|r| r.t >= from).collect();
+        if win.len() < 3 {
+            return None;
+        }
+        let spread = |f: fn(&Row) -> f64| {
+            let (lo, hi) = win.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(f(r)), b.max(f(r))));
+            hi - lo
+        };
+        let dc = spread(|r| r.morph.coordination_number);
+        let dx = spread(|r| r.morph.convexity_3d);
+        (dc <= s.coordination_tolerance && dx <= s.convexity_tolerance).then(|| {
+            Stop::Steady(format!(
+                "steady at t = {:e} s: over the last {:e} s the coordination number changed by {dc:.4} (tolerance {}) \
+                 and the 3D convexity by {dx:.5} (tolerance {})",
+                last.t, s.window, s.coordination_tolerance, s.convexity_tolerance
+            ))
+        })
+    }
+
+    /// Step until a stop condition; observers run after each step.
+    // `u64::is_multiple_of` needs Rust 1.87; the workspace supports 1.85.
+    #[allow(unknown_lints, clippy::manual_is_multiple_of)]
+    fn advance(&mut self, opts: &RunOptions, wall0: Instant, bar: &indicatif::ProgressBar) -> Result<(Stop, u64), CliError> {
+        let start_step = self.scene.state.step;
+        let c = self.cfg.output.clone();
+        let every = self.cfg.guard.every;
+        let dt = self.dt();
+        while self.scene.state.step < self.total {
+            if let Some(m) = opts.max_steps {
+                if self.scene.state.step - start_step >= m {
+                    if let Err(msg) = self.guard() {
+                        return Ok((Stop::Guard(msg), self.scene.state.step - start_step));
+                    }
+                    return Ok((Stop::MaxSteps, self.scene.state.step - start_step));
+                }
+            }
+            self.integ.step(&mut self.p, &mut self.scene, dt).map_err(|e| CliError::runtime(e.to_string()))?;
+            let step = self.scene.state.step;
+            let k = self.prog.next_sample;
+            let sample_due = k <= c.samples && sample_step(k, c.samples, self.total) == step;
+            let vtk_due = c.vtk_every > 0 && (step % c.vtk_every == 0 || step == self.total);
+            let ck_due = c.checkpoint_every > 0 && step % c.checkpoint_every == 0;
+            if !self.quick_ok() || step % every == 0 || sample_due || vtk_due || ck_due || step == self.total {
+                if let Err(msg) = self.guard() {
+                    return Ok((Stop::Guard(msg), step - start_step));
+                }
+            }
+            if sample_due {
+                if let Some(stop) = self.sample_if_due()? {
+                    if c.vtk_every > 0 {
+                        self.snapshot()?;
+                    }
+                    return Ok((stop, step - start_step));
+                }
+            }
+            if vtk_due {
+                self.snapshot()?;
+            }
+            if ck_due {
+                let wall = self.prog.wall_seconds + wall0.elapsed().as_secs_f64();
+                self.checkpoint(wall)?;
+            }
+            if step % 512 == 0 {
+                bar.set_position(step);
+            }
+        }
+        Ok((Stop::Duration, self.scene.state.step - start_step))
+    }
+
+    /// Write the outputs of a stopped run; for a guard stop, the last good state.
+    fn finish(&mut self, stop: &Stop, steps_now: u64, wall_now: f64, wall_total: f64) -> Result<Morph, CliError> {
+        let step = self.scene.state.step;
+        let guard = matches!(stop, Stop::Guard(_));
+        let final_morph = if guard {
+            outputs::morphology(&self.last_good.pos, &self.last_good.radius, self.cfg.analysis.neighbor_gap).map_err(CliError::runtime)?
+        } else {
+            // A pause between samples adds no row: the resumed run keeps the schedule.
+            self.morph()?
+        };
+        let ts = outputs::timeseries_csv(&self.prog.rows);
+        self.write("timeseries.csv", ts.as_bytes())?;
+        if guard {
+            let csv = analysis::io::write_csv(&self.last_good.pos, &self.last_good.radius);
+            self.write("last_good.csv", csv.as_bytes())?;
+            let bonds = self.scene.state.bonds.pairs.clone();
+            let vtp = outputs::vtp(&self.last_good.pos, &self.last_good.radius, &self.last_good.vel, &self.last_good.omega, &bonds);
+            self.write("last_good.vtp", vtp.as_bytes())?;
+        } else {
+            let csv = analysis::io::write_csv(&self.p.pos, &self.p.radius);
+            self.write("final.csv", csv.as_bytes())?;
+            // The final state gets a snapshot; a pause does not (the resumed run must match a straight one).
+            if self.cfg.output.vtk_every > 0 && !matches!(stop, Stop::MaxSteps) {
+                self.snapshot()?;
+            }
+        }
+        if matches!(stop, Stop::MaxSteps) {
+            self.checkpoint(wall_total)?;
+        }
+        if self.cfg.output.plot && !self.prog.rows.is_empty() {
+            let png = outputs::plot_png(&self.prog.rows, true).map_err(|e| CliError::runtime(format!("cannot draw the plot: {e}")))?;
+            self.write("plot.png", &png)?;
+        }
+        let parameters: serde_json::Value = serde_json::to_value(&self.cfg).map_err(|e| CliError::runtime(e.to_string()))?;
+        let (stop_step, stop_time) = if guard { (self.last_good_step, self.last_good_time) } else { (step, step as f64 * self.dt()) };
+        let summary = serde_json::json!({
+            "scene": "restructure",
+            "steps": step,
+            "simulated_time": step as f64 * self.dt(),
+            "steps_this_invocation": steps_now,
+            "wall_seconds": wall_total,
+            "steps_per_second": if wall_now > 0.0 { steps_now as f64 / wall_now } else { 0.0 },
+            "particles": self.p.len(),
+            "necks": self.prog.necks,
+            "neck_candidates": self.prog.neck_candidates,
+            "dt": self.dt(),
+            "critical_dt": self.dt_crit,
+            "forced": self.prog.forced,
+            "aggregate": { "source": self.prog.source.kind, "detail": self.prog.source.detail },
+            "stop": {
+                "reason": stop.reason(),
+                "message": stop.describe(self.total),
+                "step": stop_step,
+                "time": stop_time,
+                "complete": matches!(stop, Stop::Duration | Stop::Steady(_)),
+            },
+            "initial": self.prog.initial,
+            "final": final_morph,
+            "parameters": parameters,
+        });
+        let text = serde_json::to_string_pretty(&summary).map_err(|e| CliError::runtime(e.to_string()))? + "\n";
+        self.write("summary.json", text.as_bytes())?;
+        Ok(final_morph)
+    }
+}
+
+/// Start a new run of `cfg` writing into `out` (created here, after every check passed).
+pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError> {
+    let st = load_aggregate(&cfg)?;
+    let p = Particles::new(st.pos, st.radii, cfg.particle.density, cfg.particle.inertia)
+        .map_err(|e| CliError::usage(format!("invalid aggregate: {e}")))?;
+    let rule = NeckRule { fraction: cfg.restructuring.necking, d_crit: cfg.bond.d_crit, acyclic: cfg.bond.acyclic, seed: cfg.neck_seed() };
+    let (necks, candidates) = select_necks(&p.pos, &p.radius, &rule).map_err(|e| CliError::usage(format!("invalid parameter {e}")))?;
+    let bonds = BondList::from_pairs(&necks, &p.pos).map_err(|e| CliError::usage(e.to_string()))?;
+    let dt_crit = critical_dt(&cfg, &bonds.pairs, &p);
+    let scene = build_scene(&cfg, bonds, &p)?;
+    eprintln!(
+        "restructure: {} particles ({}), {} necks of {} candidate pairs (necking {}), {} steps of dt = {:e} s\n\
+         restructure: critical dt = {:e} s for velocity Verlet (stiffest spring-dashpot, lightest particle, bond network, \
+         up to 12 contacts per particle; {:e} s for one undamped spring pair)",
+        p.len(),
+        st.source.detail,
+        necks.len(),
+        candidates,
+        cfg.restructuring.necking,
+        cfg.total_steps(),
+        cfg.restructuring.dt,
+        dt_crit,
+        spring_critical_dt(&scene, &p),
+    );
+    check_dt(cfg.restructuring.dt, dt_crit, opts.force)?;
+    // Overlaps in the input beyond the guard's bound would stop the run at once: say so now.
+    let all_pairs = contact_models_pairs(&p);
+    let (frac, i, j, _) = max_overlap(&p.pos, &p.radius, &all_pairs);
+    if frac > cfg.guard.max_overlap {
+        return Err(CliError::usage(format!(
+            "the aggregate's particles {i} and {j} overlap by {frac:.3} of the smaller radius, beyond guard.max_overlap = {}",
+            cfg.guard.max_overlap
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|e| CliError::usage(format!("cannot create {}: {e}", out.display())))?;
+    let initial = outputs::morphology(&p.pos, &p.radius, cfg.analysis.neighbor_gap)
+        .map_err(|e| CliError::usage(format!("invalid aggregate: {e}")))?;
+    let prog = Progress {
+        rows: Vec::new(),
+        initial,
+        next_sample: 0,
+        snapshots: Vec::new(),
+        wall_seconds: 0.0,
+        neck_candidates: candidates,
+        necks: necks.len(),
+        source: st.source,
+        forced: cfg.restructuring.dt > dt_crit,
+    };
+    let total = cfg.total_steps();
+    let mut sim = Sim {
+        last_good: p.clone(),
+        last_good_step: 0,
+        last_good_time: 0.0,
+        cfg,
+        out: out.to_path_buf(),
+        p,
+        scene,
+        integ: VelocityVerlet,
+        prog,
+        dt_crit,
+        total,
+        written: Vec::new(),
+    };
+    let toml = sim.cfg.to_toml();
+    sim.write("config.toml", toml.as_bytes())?;
+    let csv = analysis::io::write_csv(&sim.p.pos, &sim.p.radius);
+    sim.write("initial.csv", csv.as_bytes())?;
+    sim.scene.ensure_forces(&mut sim.p);
+    let row = sim.row(initial);
+    sim.prog.rows.push(row);
+    while sim.prog.next_sample <= sim.cfg.output.samples && sample_step(sim.prog.next_sample, sim.cfg.output.samples, total) == 0 {
+        sim.prog.next_sample += 1;
+    }
+    if sim.cfg.output.vtk_every > 0 {
+        sim.snapshot()?;
+    }
+    drive(sim, opts)
+}
+
+/// All pairs within touching distance plus the guard bound (for the input check).
+fn contact_models_pairs(p: &Particles) -> Vec<[u32; 2]> {
+    let mut nl = dem_core::NeighborList::new(2.0 * p.max_radius() * 1.0001, 0.0, 1);
+    nl.build(&p.pos);
+    nl.pairs
+}
+
+/// Continue the run saved in `dir`.
+pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliError> {
+    let name = dir.join(checkpoint::FILE);
+    let cfg: Config = toml::from_str(&ck.config_toml)
+        .map_err(|e| CliError::usage(format!("{}: configuration inside the checkpoint is invalid: {e}", name.display())))?;
+    let cfg = cfg.resolve().map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
+    let p = ck.particles;
+    let mut scene = build_scene(&cfg, ck.scene.bonds.clone(), &p)?;
+    let dt_crit = critical_dt(&cfg, &ck.scene.bonds.pairs, &p);
+    scene.restore(ck.scene).map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
+    let total = cfg.total_steps();
+    eprintln!(
+        "restructure: resuming {} at step {} of {} (t = {:e} s), dt = {:e} s, critical dt = {:e} s",
+        dir.display(),
+        scene.state.step,
+        total,
+        scene.state.step as f64 * cfg.restructuring.dt,
+        cfg.restructuring.dt,
+        dt_crit
+    );
+    check_dt(cfg.restructuring.dt, dt_crit, opts.force || ck.progress.forced)?;
+    if scene.state.step >= total {
+        return Err(CliError::usage(format!("{}: the run is already complete ({} of {} steps)", dir.display(), scene.state.step, total)));
+    }
+    let sim = Sim {
+        last_good: p.clone(),
+        last_good_step: scene.state.step,
+        last_good_time: scene.state.step as f64 * cfg.restructuring.dt,
+        cfg,
+        out: dir.to_path_buf(),
+        p,
+        scene,
+        integ: VelocityVerlet,
+        prog: ck.progress,
+        dt_crit,
+        total,
+        written: Vec::new(),
+    };
+    drive(sim, opts)
+}
+
+fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::with_draw_target(Some(sim.total), indicatif::ProgressDrawTarget::stderr());
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} steps, {per_sec}, ETA {eta}")
+                .expect("valid progress template")
+                .progress_chars("=> "),
+        );
+        b.set_position(sim.scene.state.step);
+        b.reset_eta();
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let wall0 = Instant::now();
+    let (stop, steps_now) = sim.advance(opts, wall0, &bar)?;
+    bar.finish_and_clear();
+    let wall_now = wall0.elapsed().as_secs_f64();
+    let wall_total = sim.prog.wall_seconds + wall_now;
+    let fin = sim.finish(&stop, steps_now, wall_now, wall_total)?;
+    let i = sim.prog.initial;
+    let step = sim.scene.state.step;
+    let sps = if wall_now > 0.0 { steps_now as f64 / wall_now } else { 0.0 };
+    let files = sim.written.join(", ");
+    match &stop {
+        Stop::Guard(msg) => Err(CliError::runtime(format!(
+            "{msg}\nlast good state (step {}, t = {:e} s) written to {}; also wrote {} in {}",
+            sim.last_good_step,
+            sim.last_good_time,
+            sim.out.join("last_good.csv").display(),
+            files,
+            sim.out.display()
+        ))),
+        _ => {
+            println!(
+                "restructure: stopped at step {step} (t = {:e} s): {}\n  coordination number {:.3} -> {:.3}, 3D convexity {:.3} -> {:.3}, 2D convexity {:.3} -> {:.3}, Rg {:.3e} -> {:.3e} m\n  {steps_now} steps in {wall_now:.1} s ({sps:.0} steps/s)\nwrote {files} in {}",
+                step as f64 * sim.dt(),
+                stop.describe(sim.total),
+                i.coordination_number,
+                fin.coordination_number,
+                i.convexity_3d,
+                fin.convexity_3d,
+                i.convexity_2d,
+                fin.convexity_2d,
+                i.radius_of_gyration,
+                fin.radius_of_gyration,
+                sim.out.display()
+            );
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_cover_the_run_evenly() {
+        assert_eq!(sample_step(0, 200, 1000), 0);
+        assert_eq!(sample_step(200, 200, 1000), 1000);
+        assert_eq!(sample_step(1, 200, 1000), 5);
+        // Fewer steps than samples: monotone, ends at the last step.
+        let s: Vec<u64> = (0..=10).map(|k| sample_step(k, 10, 3)).collect();
+        assert!(s.windows(2).all(|w| w[0] <= w[1]));
+        assert_eq!(*s.last().unwrap(), 3);
+    }
+
+    #[test]
+    fn paper_scene_needs_no_bond_model_without_necks() {
+        let cfg = Config::default();
+        let m = build_models(&cfg, false).unwrap();
+        let names: Vec<_> = m.iter().map(|m| m.name()).collect();
+        assert!(!names.contains(&"bond"), "{names:?}");
+        assert_eq!(build_models(&cfg, true).unwrap().len(), names.len() + 1);
+    }
+
+    #[test]
+    fn critical_dt_of_the_paper_scene_admits_the_paper_dt() {
+        let cfg = Config::default();
+        let p = Particles::new(
+            vec![dem_core::Vec3::zeros(), dem_core::Vec3::new(28e-9, 0.0, 0.0)],
+            vec![14e-9; 2],
+            1700.0,
+            dem_core::Inertia::Solid,
+        )
+        .unwrap();
+        let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+        let scene = build_scene(&cfg, bonds, &p).unwrap();
+        let springs = spring_critical_dt(&scene, &p);
+        let with_bonds = critical_dt(&cfg, &[[0, 1]], &p);
+        let without = critical_dt(&cfg, &[], &p);
+        assert!(with_bonds > cfg.restructuring.dt && with_bonds <= springs, "{with_bonds:e} vs {springs:e}");
+        assert!(without > with_bonds && without < 2e-12, "{without:e}");
+        assert!(check_dt(1e-9, with_bonds, false).is_err());
+        assert!(floor2(1.954781e-14) <= 1.954781e-14 && floor2(1.954781e-14) >= 1.9e-14);
+        assert_eq!(format!("{:e}", floor2(1.954781e-14)), "1.9e-14");
+        assert!(check_dt(1e-9, with_bonds, true).is_ok());
+    }
+
+    #[test]
+    fn oscillator_limits_match_theory() {
+        // Undamped velocity Verlet: omega dt < 2. Pure dashpot with the predicted velocity: lambda dt < 1.
+        assert!((oscillator_critical_dt(1.0, 0.0) - 2.0).abs() < 1e-6);
+        assert!((oscillator_critical_dt(0.0, 1.0) - 1.0).abs() < 1e-6);
+        // Damping only lowers the limit, and the limit is a threshold in dt.
+        let d = oscillator_critical_dt(1.0, 3.0);
+        assert!(d < 1.0 / 3.0 + 1e-9);
+        assert!(verlet_stable(0.99 * d, 3.0 * 0.99 * d) && !verlet_stable(1.01 * d, 3.0 * 1.01 * d));
+    }
+
+    #[test]
+    fn damped_estimate_predicts_blow_up() {
+        // Two bonded particles: stable just below the estimate, unstable just above it.
+        let cfg = Config::default();
+        let mk = || {
+            let mut p = Particles::new(
+                vec![dem_core::Vec3::zeros(), dem_core::Vec3::new(28e-9, 0.0, 0.0)],
+                vec![14e-9; 2],
+                1700.0,
+                dem_core::Inertia::Solid,
+            )
+            .unwrap();
+            p.vel[1] = dem_core::Vec3::new(0.3, 0.2, -0.1);
+            p.omega[0] = dem_core::Vec3::new(1e8, -2e8, 3e7);
+            let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+            let scene = build_scene(&cfg, bonds, &p).unwrap();
+            (p, scene)
+        };
+        let (p, _) = mk();
+        // One bonded pair: no frictional contact, network factor 1.
+        let dc = critical_dt_for(&cfg, 0.0, 1.0, &p);
+        assert_eq!(network_factor(2, &[[0, 1]]), 1.0);
+        assert!(dc > critical_dt(&cfg, &[[0, 1]], &p));
+        for (factor, stable) in [(0.9, true), (1.2, false)] {
+            let (mut p, mut scene) = mk();
+            let mut ok = true;
+            for _ in 0..2000 {
+                VelocityVerlet.step(&mut p, &mut scene, factor * dc).unwrap();
+                if p.vel[1].norm().is_nan() || p.vel[1].norm() >= 10.0 {
+                    ok = false;
+                    break;
+                }
+            }
+            assert_eq!(ok, stable, "dt = {factor} x {dc:e}");
+        }
+    }
+}

@@ -1,0 +1,328 @@
+//! End-to-end tests of `soot restructure` (issue 5): the physics of short
+//! runs on a 30-particle aggregate, the time-step refusal and the guard,
+//! checkpoint/resume equality, determinism, and input errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn soot(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_soot")).arg("restructure").args(args).current_dir(cwd).output().expect("run soot")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "exit {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), stderr(o));
+}
+
+/// Columns of `timeseries.csv` by header name.
+fn timeseries(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect()).collect();
+    (header, rows)
+}
+
+fn column(rows: &[Vec<f64>], header: &[String], name: &str) -> Vec<f64> {
+    let k = header.iter().position(|h| h == name).unwrap();
+    rows.iter().map(|r| r[k]).collect()
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The 30-particle aggregate of the physics tests (generated, seed 1).
+const SMALL: &[&str] = &["--n", "30", "--quiet"];
+
+fn run_small(extra: &[&str], out: &Path) -> Output {
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    soot(&args, out.parent().unwrap())
+}
+
+#[test]
+fn no_necks_compacts_coordination_rises_and_rg_falls() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run_small(&["--necking", "0", "--dt", "5e-14", "--duration", "2e-9"], &out);
+    ok(&o);
+    let (h, rows) = timeseries(&out);
+    assert_eq!(h.join(","), "t,coordination_number,convexity_3d,convexity_2d,radius_of_gyration,kinetic_energy,bonds,contacts");
+    assert!(rows.len() >= 200, "{} rows", rows.len());
+    let c = column(&rows, &h, "coordination_number");
+    let rg = column(&rows, &h, "radius_of_gyration");
+    let bonds = column(&rows, &h, "bonds");
+    let (c0, c1) = (c[0], *c.last().unwrap());
+    let (rg0, rg1) = (rg[0], *rg.last().unwrap());
+    assert!(c1 > c0 + 0.5, "coordination number {c0} -> {c1}");
+    assert!(rg1 < 0.95 * rg0, "Rg {rg0:e} -> {rg1:e}");
+    assert!(bonds.iter().all(|&b| b == 0.0));
+    let t = column(&rows, &h, "t");
+    assert_eq!(t[0], 0.0);
+    assert!((t.last().unwrap() - 2e-9).abs() < 1e-20);
+    // The summary agrees with the series and names the stop.
+    let s = summary(&out);
+    assert_eq!(s["steps"], 40000);
+    assert_eq!(s["stop"]["reason"], "duration");
+    assert!((s["initial"]["coordination_number"].as_f64().unwrap() - c0).abs() < 1e-12);
+    assert!((s["final"]["coordination_number"].as_f64().unwrap() - c1).abs() < 1e-12);
+    for key in ["wall_seconds", "steps_per_second"] {
+        assert!(s[key].as_f64().unwrap() > 0.0, "{key}");
+    }
+    for key in ["coordination_number", "convexity_3d", "convexity_2d", "radius_of_gyration"] {
+        assert!(s["final"][key].is_number(), "final.{key}");
+    }
+    assert_eq!(s["parameters"]["restructuring"]["dt"].as_f64().unwrap(), 5e-14);
+    // final.csv: x,y,z,r of every particle; the stdout names the folder.
+    let fin = std::fs::read_to_string(out.join("final.csv")).unwrap();
+    assert!(fin.starts_with("x,y,z,r\n"));
+    assert_eq!(fin.lines().count(), 31);
+    assert!(String::from_utf8_lossy(&o.stdout).contains(out.to_str().unwrap()));
+    assert!(stderr(&o).contains("critical dt"), "{}", stderr(&o));
+}
+
+#[test]
+fn full_necking_keeps_coordination_within_ten_percent() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    ok(&run_small(&["--necking", "1", "--dt", "1e-14", "--duration", "2e-9", "--samples", "50"], &out));
+    let (h, rows) = timeseries(&out);
+    let c = column(&rows, &h, "coordination_number");
+    let bonds = column(&rows, &h, "bonds");
+    assert!(bonds[0] > 0.0 && bonds.iter().all(|&b| b == bonds[0]));
+    let (c0, c1) = (c[0], *c.last().unwrap());
+    assert!((c1 - c0).abs() < 0.1 * c0, "coordination number {c0} -> {c1}");
+}
+
+#[test]
+fn absurd_dt_is_refused_naming_both_numbers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run_small(&["--dt", "1e-9", "--duration", "1e-8"], &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("dt = 1e-9 s"), "{e}");
+    let crit: f64 = e
+        .split("critical time step ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no critical time step in: {e}"));
+    assert!(crit > 1e-15 && crit < 1e-11, "{crit:e}");
+    assert!(e.contains("--force"), "{e}");
+    assert!(!out.exists(), "a refused run must not create its folder");
+}
+
+#[test]
+fn forced_unstable_dt_is_stopped_by_the_guard() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run_small(&["--dt", "2e-11", "--duration", "1e-8", "--force"], &out);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    for needle in ["guard:", "particle", "step", "t = ", "likely cause", "exceeds the critical time step", "last_good.csv"] {
+        assert!(e.contains(needle), "missing {needle:?} in: {e}");
+    }
+    let last = std::fs::read_to_string(out.join("last_good.csv")).unwrap();
+    assert_eq!(last.lines().count(), 31);
+    assert!(last.lines().skip(1).all(|l| l.split(',').all(|c| c.parse::<f64>().unwrap().is_finite())));
+    let s = summary(&out);
+    assert_eq!(s["stop"]["reason"], "guard");
+    assert_eq!(s["stop"]["complete"], false);
+    assert!(s["stop"]["message"].as_str().unwrap().contains("guard"));
+    assert!(!out.join("final.csv").exists());
+}
+
+#[test]
+fn checkpoint_resume_is_bit_identical_to_a_straight_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    // Half the pairs necked: bond springs and contact springs both carry history across the pause.
+    let common = ["--necking", "0.5", "--dt", "2e-14", "--duration", "2.4e-10", "--samples", "40", "--vtk-every", "3000", "--plot"];
+    ok(&run_small(&common, &a));
+    // Interrupted after 5013 of 12000 steps (between samples, snapshots and
+    // neighbour-list rebuilds), with periodic checkpoints.
+    let mut paused: Vec<&str> = common.to_vec();
+    paused.extend_from_slice(&["--checkpoint-every", "2000", "--max-steps", "5013"]);
+    ok(&run_small(&paused, &b));
+    let s = summary(&b);
+    assert_eq!(s["stop"]["reason"], "max_steps");
+    assert_eq!(s["steps"], 5013);
+    assert!(s["necks"].as_u64().unwrap() > 0);
+    assert!(b.join("checkpoint.bin").exists());
+    let o = soot(&["--resume", b.to_str().unwrap(), "--quiet"], tmp.path());
+    ok(&o);
+    assert_eq!(summary(&b)["steps"], 12000);
+    for f in ["final.csv", "timeseries.csv", "restructure.pvd", "plot.png", "vtk/step_0000009000.vtp", "vtk/step_0000012000.vtp"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between the straight and the resumed run");
+    }
+    // A finished run cannot be resumed again.
+    let o = soot(&["--resume", b.to_str().unwrap(), "--quiet"], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("already complete"), "{}", stderr(&o));
+}
+
+#[test]
+fn same_inputs_give_the_same_bytes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let args = ["--necking", "0.5", "--dt", "2e-14", "--duration", "2e-10", "--samples", "20", "--vtk-every", "5000"];
+    ok(&run_small(&args, &a));
+    ok(&run_small(&args, &b));
+    for f in ["final.csv", "timeseries.csv", "initial.csv", "config.toml", "restructure.pvd", "vtk/step_0000010000.vtp"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f}");
+    }
+    let vtp = std::fs::read_to_string(a.join("vtk/step_0000000000.vtp")).unwrap();
+    for name in ["Name=\"radius\"", "Name=\"velocity\"", "Name=\"bonded\""] {
+        assert!(vtp.contains(name), "{name}");
+    }
+    let pvd = std::fs::read_to_string(a.join("restructure.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 3);
+}
+
+#[test]
+fn print_config_is_complete_toml_that_round_trips() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = soot(&["--print-config", "--psi", "2e-9", "--necking", "0.7"], tmp.path());
+    ok(&o);
+    let text = String::from_utf8(o.stdout).unwrap();
+    let v: toml::Value = toml::from_str(&text).unwrap();
+    for section in [
+        "restructuring",
+        "aggregate",
+        "particle",
+        "neighbor_list",
+        "friction",
+        "bond",
+        "vdw",
+        "capillary",
+        "analysis",
+        "guard",
+        "steady",
+        "output",
+    ] {
+        assert!(v.get(section).is_some(), "missing [{section}] in:\n{text}");
+    }
+    assert_eq!(v["capillary"]["psi"].as_float(), Some(2e-9));
+    assert_eq!(v["restructuring"]["necking"].as_float(), Some(0.7));
+    assert_eq!(v["restructuring"]["dt"].as_float(), Some(5e-15));
+    assert_eq!(v["neighbor_list"]["verlet_radius"].as_float(), Some(70e-9));
+    // Feeding it back gives the same configuration.
+    let path = tmp.path().join("c.toml");
+    std::fs::write(&path, &text).unwrap();
+    let o2 = soot(&["--print-config", "--config", path.to_str().unwrap()], tmp.path());
+    ok(&o2);
+    assert_eq!(String::from_utf8(o2.stdout).unwrap(), text);
+    assert!(!tmp.path().join("runs").exists(), "--print-config must not run");
+}
+
+#[test]
+fn malformed_config_gives_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[&str]); 4] = [
+        ("[restructuring]\ndtt = 1e-15\n", &["dtt", "bad.toml"]),
+        ("[capillary]\npsi = \"strong\"\n", &["psi", "bad.toml"]),
+        ("[restructuring\n", &["bad.toml"]),
+        ("[restructuring]\nnecking = 2.0\n", &["restructuring.necking"]),
+    ];
+    for (text, needles) in cases {
+        let path = tmp.path().join("bad.toml");
+        std::fs::write(&path, text).unwrap();
+        let o = soot(&["--config", path.to_str().unwrap(), "--quiet"], tmp.path());
+        assert_eq!(o.status.code(), Some(2), "{text:?}: {}", stderr(&o));
+        for n in needles {
+            assert!(stderr(&o).contains(n), "{text:?}: {n:?} not in {}", stderr(&o));
+        }
+    }
+    let o = soot(&["--config", "/nonexistent/x.toml"], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("/nonexistent/x.toml"));
+}
+
+#[test]
+fn malformed_aggregate_file_gives_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str); 3] = [
+        ("x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0\n", "missing column"),
+        ("x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,zero,1.4e-8\n", "not a number"),
+        ("", "no spheres"),
+    ];
+    for (text, needle) in cases {
+        let path = tmp.path().join("agg.csv");
+        std::fs::write(&path, text).unwrap();
+        let o = soot(&["--aggregate", path.to_str().unwrap(), "--quiet"], tmp.path());
+        assert_eq!(o.status.code(), Some(2), "{text:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle) && stderr(&o).contains("agg.csv"), "{text:?}: {}", stderr(&o));
+    }
+    let o = soot(&["--aggregate", "missing.csv"], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.csv"));
+    assert!(!tmp.path().join("runs").join("restructure-missing-necking0-001").exists());
+}
+
+#[test]
+fn aggregate_file_runs_and_default_folders_never_overwrite() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Three touching spheres in a bent chain, in the authors' `r x y z` radius units.
+    let path = tmp.path().join("chain.txt");
+    std::fs::write(&path, "1 0 0 0\n1 2 0 0\n1 2 2 0\n1 4 2 0\n").unwrap();
+    let args = ["--aggregate", "chain.txt", "--dt", "5e-14", "--duration", "1e-10", "--samples", "10", "--quiet"];
+    ok(&soot(&args, tmp.path()));
+    ok(&soot(&args, tmp.path()));
+    let runs: Vec<PathBuf> = {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(tmp.path().join("runs")).unwrap().map(|e| e.unwrap().path()).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(runs.len(), 2, "{runs:?}");
+    assert!(runs[0].ends_with("restructure-chain-necking0-001") && runs[1].ends_with("restructure-chain-necking0-002"), "{runs:?}");
+    let s = summary(&runs[0]);
+    assert_eq!(s["particles"], 4);
+    assert_eq!(s["aggregate"]["source"], "file");
+    let init = std::fs::read_to_string(runs[0].join("initial.csv")).unwrap();
+    assert!(init.lines().nth(2).unwrap().starts_with("2.8e-8,0e0,0e0,1.4e-8"), "{init}");
+    // An explicit --out that already holds a run is refused, not overwritten.
+    let o = soot(&["--out", runs[0].to_str().unwrap(), "--duration", "1e-10", "--dt", "5e-14"], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("already holds a run"), "{}", stderr(&o));
+}
+
+#[test]
+fn until_steady_stops_early_and_says_why() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("steady.toml");
+    // A loose tolerance: steady as soon as the window is filled.
+    std::fs::write(&cfg, "[steady]\nwindow = 2e-10\ncoordination_tolerance = 10.0\nconvexity_tolerance = 1.0\n").unwrap();
+    let out = tmp.path().join("r");
+    let o =
+        run_small(&["--config", cfg.to_str().unwrap(), "--until-steady", "--dt", "5e-14", "--duration", "2e-9", "--samples", "100"], &out);
+    ok(&o);
+    let s = summary(&out);
+    assert_eq!(s["stop"]["reason"], "steady");
+    assert_eq!(s["stop"]["complete"], true);
+    assert!(s["stop"]["message"].as_str().unwrap().contains("steady"));
+    let steps = s["steps"].as_u64().unwrap();
+    assert!((4000..40000).contains(&steps), "{steps}");
+    assert_eq!(s["parameters"]["steady"]["enabled"], true);
+    // A window shorter than two samples is refused.
+    let o = run_small(&["--until-steady", "--duration", "2e-8", "--dt", "5e-14", "--samples", "2"], &tmp.path().join("q"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("steady.window"), "{}", stderr(&o));
+}
+
+#[test]
+fn resume_rejects_garbage_and_conflicting_flags() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("checkpoint.bin"), b"not a checkpoint").unwrap();
+    let o = soot(&["--resume", tmp.path().to_str().unwrap()], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a `soot restructure` checkpoint"), "{}", stderr(&o));
+    let o = soot(&["--resume", tmp.path().to_str().unwrap(), "--dt", "1e-15"], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+}
