@@ -193,7 +193,11 @@ impl Scene {
     /// Largest angular frequency of one spring of the scene acting between
     /// two of the lightest particles, rad/s: sqrt(k / m_eff) with the
     /// effective inverse mass of each degree of freedom (rotation included
-    /// through the lever arm r and inertia I).
+    /// through the lever arm r and inertia I). This is the undamped one-pair
+    /// bound used by the conservation tests; strong dashpots and particles
+    /// with several springs lower the stable time step below
+    /// `stability_limit / max_pair_frequency` (the restructure scene applies
+    /// a network- and damping-aware estimate before it runs).
     pub fn max_pair_frequency(&self, p: &Particles) -> f64 {
         let k = self.stiffness();
         let mut w2: f64 = 0.0;
