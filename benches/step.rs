@@ -12,7 +12,12 @@ use dem_core::{BondList, Inertia, Integrator, PairModel, Particles, Scene, Vec3,
 const R: f64 = 14e-9;
 
 fn aggregate() -> (Vec<Vec3>, Vec<f64>) {
-    let a = fractal_gen::generate(&fractal_gen::Params::new(150, 1.8, 1.4).with_seed(1).with_radius(R)).expect("generator");
+    let a = fractal_gen::generate(
+        &fractal_gen::Params::new(150, 1.8, 1.4)
+            .with_seed(1)
+            .with_radius(R),
+    )
+    .expect("generator");
     (a.positions.clone(), a.radii.clone())
 }
 
@@ -23,7 +28,11 @@ fn tiled(copies: usize) -> (Vec<Vec3>, Vec<f64>) {
     let side = (copies as f64).cbrt().ceil() as usize;
     let (mut p, mut r) = (Vec::new(), Vec::new());
     for c in 0..copies {
-        let off = Vec3::new((c % side) as f64, ((c / side) % side) as f64, (c / (side * side)) as f64) * ext;
+        let off = Vec3::new(
+            (c % side) as f64,
+            ((c / side) % side) as f64,
+            (c / (side * side)) as f64,
+        ) * ext;
         p.extend(pos.iter().map(|x| x + off));
         r.extend_from_slice(&rad);
     }
@@ -32,7 +41,17 @@ fn tiled(copies: usize) -> (Vec<Vec3>, Vec<f64>) {
 
 fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool) -> (Particles, Scene) {
     let p = Particles::new(pos, rad, 1700.0, Inertia::Solid).unwrap();
-    let (necks, _) = select_necks(&p.pos, &p.radius, &NeckRule { fraction: 0.7, d_crit: 1e-9, acyclic: false, seed: 1 }).unwrap();
+    let (necks, _) = select_necks(
+        &p.pos,
+        &p.radius,
+        &NeckRule {
+            fraction: 0.7,
+            d_crit: 1e-9,
+            acyclic: false,
+            seed: 1,
+        },
+    )
+    .unwrap();
     let bonds = BondList::from_pairs(&necks, &p.pos).unwrap();
     let mut models: Vec<Box<dyn PairModel>> = vec![
         Box::new(ElasticBond::new(BondParams::default()).unwrap()),
@@ -40,7 +59,9 @@ fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool) -> (Particles, Scene) {
         Box::new(Hamaker::new(VdwParams::default()).unwrap()),
     ];
     let verlet = if capillary {
-        models.push(Box::new(Capillary::new(CapillaryParams::default()).unwrap()));
+        models.push(Box::new(
+            Capillary::new(CapillaryParams::default()).unwrap(),
+        ));
         70e-9
     } else {
         42e-9
@@ -70,7 +91,9 @@ fn bench_steps(c: &mut Criterion) {
             g.sample_size(20);
         }
         let mut vv = VelocityVerlet;
-        g.bench_function(name, |b| b.iter(|| vv.step(&mut p, &mut sc, 5e-15).unwrap()));
+        g.bench_function(name, |b| {
+            b.iter(|| vv.step(&mut p, &mut sc, 5e-15).unwrap())
+        });
         eprintln!(
             "{name}: N = {}, neighbour pairs = {}, bonds = {}, contacts = {}",
             p.len(),

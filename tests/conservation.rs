@@ -8,7 +8,10 @@
 //! angular momentum (orbital plus spin) to 1e-9 relative, since every pair
 //! force is equal and opposite with torques balanced about the contact point.
 
-use contact_models::{BondParams, Capillary, CapillaryParams, ElasticBond, FrictionParams, Hamaker, LudingFriction, VdwParams};
+use contact_models::{
+    BondParams, Capillary, CapillaryParams, ElasticBond, FrictionParams, Hamaker, LudingFriction,
+    VdwParams,
+};
 use dem_core::{BondList, Inertia, Integrator, PairModel, Particles, Scene, Vec3, VelocityVerlet};
 
 const R: f64 = 14e-9;
@@ -28,7 +31,14 @@ struct Trace {
 fn run(p: &mut Particles, scene: &mut Scene, steps: usize, samples: usize) -> Trace {
     let mut vv = VelocityVerlet;
     let every = (steps / samples).max(1);
-    let mut t = Trace { mech: vec![], total: vec![], momentum: vec![], angular: vec![], scale_p: 0.0, scale_l: 0.0 };
+    let mut t = Trace {
+        mech: vec![],
+        total: vec![],
+        momentum: vec![],
+        angular: vec![],
+        scale_p: 0.0,
+        scale_l: 0.0,
+    };
     for s in 0..=steps {
         if s % every == 0 {
             let e = scene.energy(p);
@@ -38,7 +48,9 @@ fn run(p: &mut Particles, scene: &mut Scene, steps: usize, samples: usize) -> Tr
             t.angular.push(p.angular_momentum());
             let sp: f64 = (0..p.len()).map(|i| p.mass[i] * p.vel[i].norm()).sum();
             let sl: f64 = (0..p.len())
-                .map(|i| p.mass[i] * p.pos[i].norm() * p.vel[i].norm() + p.inertia[i] * p.omega[i].norm())
+                .map(|i| {
+                    p.mass[i] * p.pos[i].norm() * p.vel[i].norm() + p.inertia[i] * p.omega[i].norm()
+                })
                 .sum();
             t.scale_p = t.scale_p.max(sp);
             t.scale_l = t.scale_l.max(sl);
@@ -53,21 +65,37 @@ fn run(p: &mut Particles, scene: &mut Scene, steps: usize, samples: usize) -> Tr
 fn assert_momenta(t: &Trace) {
     let (p0, l0) = (t.momentum[0], t.angular[0]);
     for (p, l) in t.momentum.iter().zip(&t.angular) {
-        assert!((p - p0).norm() <= 1e-12 * t.scale_p, "linear momentum drift {:e} of {:e}", (p - p0).norm(), t.scale_p);
-        assert!((l - l0).norm() <= 1e-9 * t.scale_l, "angular momentum drift {:e} of {:e}", (l - l0).norm(), t.scale_l);
+        assert!(
+            (p - p0).norm() <= 1e-12 * t.scale_p,
+            "linear momentum drift {:e} of {:e}",
+            (p - p0).norm(),
+            t.scale_p
+        );
+        assert!(
+            (l - l0).norm() <= 1e-9 * t.scale_l,
+            "angular momentum drift {:e} of {:e}",
+            (l - l0).norm(),
+            t.scale_l
+        );
     }
 }
 
 /// Largest deviation of a series from its first value.
 fn worst_error(series: &[f64]) -> f64 {
-    series.iter().map(|e| (e - series[0]).abs()).fold(0.0, f64::max)
+    series
+        .iter()
+        .map(|e| (e - series[0]).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Energy within the Verlet bound of its initial value.
 fn assert_bounded(series: &[f64], scale: f64, omega: f64) -> f64 {
     let bound = (omega * DT).powi(2) / 4.0 * scale;
     let worst = worst_error(series);
-    assert!(worst <= bound, "energy error {worst:e} J exceeds the Verlet bound {bound:e} J (scale {scale:e} J)");
+    assert!(
+        worst <= bound,
+        "energy error {worst:e} J exceeds the Verlet bound {bound:e} J (scale {scale:e} J)"
+    );
     bound
 }
 
@@ -78,7 +106,11 @@ fn assert_energy(series: &[f64], scale: f64, omega: f64) {
     let k = (series.len() / 10).max(1);
     let first: f64 = series[..k].iter().sum::<f64>() / k as f64;
     let last: f64 = series[series.len() - k..].iter().sum::<f64>() / k as f64;
-    assert!((last - first).abs() <= 0.1 * bound + 1e-12 * scale, "secular drift {:e} J (bound {bound:e} J)", last - first);
+    assert!(
+        (last - first).abs() <= 0.1 * bound + 1e-12 * scale,
+        "secular drift {:e} J (bound {bound:e} J)",
+        last - first
+    );
 }
 
 fn particles(pos: Vec<Vec3>, radii: Vec<f64>) -> Particles {
@@ -103,8 +135,21 @@ fn bonded_pair_vibrating_and_spinning_conserves_energy_and_momenta() {
     // Unequal radii on purpose: nothing may assume equal spheres.
     let (ri, rj) = (R, 0.8 * R);
     let dir = Vec3::new(0.3, 0.5, -0.2).normalize();
-    let mut p = particles(vec![Vec3::new(1e-8, -2e-8, 3e-8), Vec3::new(1e-8, -2e-8, 3e-8) + dir * (ri + rj)], vec![ri, rj]);
-    let mut sc = scene(vec![Box::new(ElasticBond::new(BondParams::default().undamped()).unwrap())], &[[0, 1]], &p, 4.0 * R);
+    let mut p = particles(
+        vec![
+            Vec3::new(1e-8, -2e-8, 3e-8),
+            Vec3::new(1e-8, -2e-8, 3e-8) + dir * (ri + rj),
+        ],
+        vec![ri, rj],
+    );
+    let mut sc = scene(
+        vec![Box::new(
+            ElasticBond::new(BondParams::default().undamped()).unwrap(),
+        )],
+        &[[0, 1]],
+        &p,
+        4.0 * R,
+    );
     // Stretch, shear and twist the bond, then release with spins and velocities.
     p.pos[1] += Vec3::new(2e-3, -1e-3, 1.5e-3) * R;
     p.vel[0] = Vec3::new(20.0, -5.0, 3.0);
@@ -122,22 +167,38 @@ fn bonded_pair_vibrating_and_spinning_conserves_energy_and_momenta() {
 fn damped_bond_dissipated_work_balances_energy_loss() {
     let dir = Vec3::new(-0.6, 0.2, 0.7).normalize();
     let mut p = particles(vec![Vec3::zeros(), dir * 2.0 * R], vec![R, R]);
-    let mut sc = scene(vec![Box::new(ElasticBond::new(BondParams::default()).unwrap())], &[[0, 1]], &p, 4.0 * R);
+    let mut sc = scene(
+        vec![Box::new(ElasticBond::new(BondParams::default()).unwrap())],
+        &[[0, 1]],
+        &p,
+        4.0 * R,
+    );
     p.pos[1] += Vec3::new(1e-3, 2e-3, -1e-3) * R;
     p.omega[0] = Vec3::new(2e9, 0.0, -1e9);
     p.vel[1] = Vec3::new(0.0, 30.0, 0.0);
     let omega = sc.max_pair_frequency(&p);
     let t = run(&mut p, &mut sc, 100_000, 1000);
     let e0 = t.mech[0];
-    assert!(*t.mech.last().unwrap() < 0.5 * e0, "the dashpots must dissipate a large part of the energy");
+    assert!(
+        *t.mech.last().unwrap() < 0.5 * e0,
+        "the dashpots must dissipate a large part of the energy"
+    );
     assert_energy(&t.total, e0, omega);
 }
 
 #[test]
 fn bonded_pair_spun_and_translated_keeps_its_length() {
     // Paper stiffnesses and damping; rigid spin of 2e9 rad/s plus translation.
-    let mut p = particles(vec![Vec3::new(-R, 0.0, 0.0), Vec3::new(R, 0.0, 0.0)], vec![R, R]);
-    let mut sc = scene(vec![Box::new(ElasticBond::new(BondParams::default()).unwrap())], &[[0, 1]], &p, 4.0 * R);
+    let mut p = particles(
+        vec![Vec3::new(-R, 0.0, 0.0), Vec3::new(R, 0.0, 0.0)],
+        vec![R, R],
+    );
+    let mut sc = scene(
+        vec![Box::new(ElasticBond::new(BondParams::default()).unwrap())],
+        &[[0, 1]],
+        &p,
+        4.0 * R,
+    );
     let w = Vec3::new(0.0, 0.3, 1.0).normalize() * 2e9;
     let vc = Vec3::new(5.0, -3.0, 1.0);
     for i in 0..2 {
@@ -150,15 +211,30 @@ fn bonded_pair_spun_and_translated_keeps_its_length() {
         vv.step(&mut p, &mut sc, DT).unwrap();
         worst = worst.max(((p.pos[1] - p.pos[0]).norm() - 2.0 * R).abs());
     }
-    assert!(worst < 1e-3 * R, "centre distance deviated by {:e} r", worst / R);
+    assert!(
+        worst < 1e-3 * R,
+        "centre distance deviated by {:e} r",
+        worst / R
+    );
     // The pair still turns as one body: relative angular velocity stays small.
     assert!((p.omega[1] - p.omega[0]).norm() < 1e-3 * w.norm());
 }
 
 /// A frictional collision; returns (energy trace, stiffest pair frequency).
 fn collide(friction: FrictionParams, oblique: f64, dt_scale: usize) -> (Trace, f64, Particles) {
-    let mut p = particles(vec![Vec3::new(-R - 1e-9, 0.0, 0.0), Vec3::new(R + 1e-9, oblique, 0.0)], vec![R, 1.2 * R]);
-    let mut sc = scene(vec![Box::new(LudingFriction::new(friction).unwrap())], &[], &p, 5.0 * R);
+    let mut p = particles(
+        vec![
+            Vec3::new(-R - 1e-9, 0.0, 0.0),
+            Vec3::new(R + 1e-9, oblique, 0.0),
+        ],
+        vec![R, 1.2 * R],
+    );
+    let mut sc = scene(
+        vec![Box::new(LudingFriction::new(friction).unwrap())],
+        &[],
+        &p,
+        5.0 * R,
+    );
     p.vel[0] = Vec3::new(40.0, 0.0, 0.0);
     p.vel[1] = Vec3::new(-40.0, 5.0, 0.0);
     p.omega[0] = Vec3::new(1e9, 0.0, 2e9);
@@ -166,7 +242,14 @@ fn collide(friction: FrictionParams, oblique: f64, dt_scale: usize) -> (Trace, f
     let omega = sc.max_pair_frequency(&p);
     let mut vv = VelocityVerlet;
     let dt = DT / dt_scale as f64;
-    let mut t = Trace { mech: vec![], total: vec![], momentum: vec![], angular: vec![], scale_p: 0.0, scale_l: 0.0 };
+    let mut t = Trace {
+        mech: vec![],
+        total: vec![],
+        momentum: vec![],
+        angular: vec![],
+        scale_p: 0.0,
+        scale_l: 0.0,
+    };
     for s in 0..=60_000 * dt_scale {
         if s % (30 * dt_scale) == 0 {
             let e = sc.energy(&mut p);
@@ -174,8 +257,17 @@ fn collide(friction: FrictionParams, oblique: f64, dt_scale: usize) -> (Trace, f
             t.total.push(e.total());
             t.momentum.push(p.momentum());
             t.angular.push(p.angular_momentum());
-            t.scale_p = t.scale_p.max((0..2).map(|i| p.mass[i] * p.vel[i].norm()).sum());
-            t.scale_l = t.scale_l.max((0..2).map(|i| p.mass[i] * p.pos[i].norm() * p.vel[i].norm() + p.inertia[i] * p.omega[i].norm()).sum());
+            t.scale_p = t
+                .scale_p
+                .max((0..2).map(|i| p.mass[i] * p.vel[i].norm()).sum());
+            t.scale_l = t.scale_l.max(
+                (0..2)
+                    .map(|i| {
+                        p.mass[i] * p.pos[i].norm() * p.vel[i].norm()
+                            + p.inertia[i] * p.omega[i].norm()
+                    })
+                    .sum(),
+            );
         }
         vv.step(&mut p, &mut sc, dt).unwrap();
     }
@@ -189,12 +281,22 @@ fn collide(friction: FrictionParams, oblique: f64, dt_scale: usize) -> (Trace, f
 /// error at dt/2 is at most 0.6 of that at dt (first-order convergence, with margin).
 fn assert_first_order_balance(friction: FrictionParams, oblique: f64) {
     let (t1, omega, p) = collide(friction, oblique, 1);
-    assert!((p.pos[1] - p.pos[0]).norm() > 2.2 * R + 2e-9, "the particles must have collided and separated");
+    assert!(
+        (p.pos[1] - p.pos[0]).norm() > 2.2 * R + 2e-9,
+        "the particles must have collided and separated"
+    );
     let (t2, _, _) = collide(friction, oblique, 2);
     let e0 = t1.mech[0];
     let (err1, err2) = (worst_error(&t1.total), worst_error(&t2.total));
-    assert!(err1 <= omega * DT / 8.0 * e0, "balance error {err1:e} J, bound {:e} J", omega * DT / 8.0 * e0);
-    assert!(err2 <= 0.6 * err1 + 1e-12 * e0, "no first-order convergence: {err1:e} J at dt, {err2:e} J at dt/2");
+    assert!(
+        err1 <= omega * DT / 8.0 * e0,
+        "balance error {err1:e} J, bound {:e} J",
+        omega * DT / 8.0 * e0
+    );
+    assert!(
+        err2 <= 0.6 * err1 + 1e-12 * e0,
+        "no first-order convergence: {err1:e} J at dt, {err2:e} J at dt/2"
+    );
     assert_momenta(&t1);
 }
 
@@ -207,13 +309,29 @@ fn oblique_undamped_collision_with_spin_balances_energy() {
 #[test]
 fn head_on_undamped_collision_without_spin_conserves_energy_to_second_order() {
     // Central impact without spin: only the normal spring acts, which is smooth.
-    let mut p = particles(vec![Vec3::new(-R - 1e-9, 0.0, 0.0), Vec3::new(R + 1e-9, 0.0, 0.0)], vec![R, 1.2 * R]);
-    let mut sc = scene(vec![Box::new(LudingFriction::new(FrictionParams::default().undamped()).unwrap())], &[], &p, 5.0 * R);
+    let mut p = particles(
+        vec![
+            Vec3::new(-R - 1e-9, 0.0, 0.0),
+            Vec3::new(R + 1e-9, 0.0, 0.0),
+        ],
+        vec![R, 1.2 * R],
+    );
+    let mut sc = scene(
+        vec![Box::new(
+            LudingFriction::new(FrictionParams::default().undamped()).unwrap(),
+        )],
+        &[],
+        &p,
+        5.0 * R,
+    );
     p.vel[0] = Vec3::new(40.0, 0.0, 0.0);
     p.vel[1] = Vec3::new(-40.0, 0.0, 0.0);
     let omega = sc.max_pair_frequency(&p);
     let t = run(&mut p, &mut sc, 60_000, 2000);
-    assert!(p.vel[0].x < 0.0 && p.vel[1].x > 0.0, "the particles must have bounced");
+    assert!(
+        p.vel[0].x < 0.0 && p.vel[1].x > 0.0,
+        "the particles must have bounced"
+    );
     assert_energy(&t.mech, t.mech[0], omega);
     assert_momenta(&t);
 }
@@ -223,33 +341,57 @@ fn sliding_collision_dissipated_work_balances_energy_loss() {
     // Paper friction: dashpots, stick-slip and reset all act.
     let (t, _, _) = collide(FrictionParams::default(), 0.9 * R, 1);
     let lost = t.mech[0] - t.mech.last().unwrap();
-    assert!(lost > 1e-3 * t.mech[0], "friction must dissipate energy (lost {lost:e} of {:e})", t.mech[0]);
+    assert!(
+        lost > 1e-3 * t.mech[0],
+        "friction must dissipate energy (lost {lost:e} of {:e})",
+        t.mech[0]
+    );
     assert_first_order_balance(FrictionParams::default(), 0.9 * R);
 }
 
 #[test]
 fn van_der_waals_approach_from_rest_conserves_energy() {
-    let mut p = particles(vec![Vec3::zeros(), Vec3::new(2.0 * R + 4e-9, 1e-9, 0.0)], vec![R, R]);
-    let models: Vec<Box<dyn PairModel>> =
-        vec![Box::new(LudingFriction::new(undamped_friction_no_slip()).unwrap()), Box::new(Hamaker::new(VdwParams::default()).unwrap())];
+    let mut p = particles(
+        vec![Vec3::zeros(), Vec3::new(2.0 * R + 4e-9, 1e-9, 0.0)],
+        vec![R, R],
+    );
+    let models: Vec<Box<dyn PairModel>> = vec![
+        Box::new(LudingFriction::new(undamped_friction_no_slip()).unwrap()),
+        Box::new(Hamaker::new(VdwParams::default()).unwrap()),
+    ];
     let mut sc = scene(models, &[], &p, 3.0 * R);
     let omega = sc.max_pair_frequency(&p);
     let t = run(&mut p, &mut sc, 100_000, 2000);
     // Energy scale: the potential well at contact, |U(h0)|.
-    let scale = t.mech.iter().map(|e| (e - t.mech[0]).abs()).fold(0.0, f64::max).max(1e-30);
+    let scale = t
+        .mech
+        .iter()
+        .map(|e| (e - t.mech[0]).abs())
+        .fold(0.0, f64::max)
+        .max(1e-30);
     let ke_max = {
         let e = sc.energy(&mut p);
         e.stored.iter().map(|s| s.1.abs()).sum::<f64>() + e.kinetic_translational
     };
     assert!(ke_max > 0.0);
     let well = -contact_models::kernels::hamaker_potential(1e-19, R, R, 0.0, 1e-9);
-    assert!(scale <= (omega * DT).powi(2) / 4.0 * well, "energy error {scale:e} J vs well {well:e} J");
+    assert!(
+        scale <= (omega * DT).powi(2) / 4.0 * well,
+        "energy error {scale:e} J vs well {well:e} J"
+    );
     assert_momenta(&t);
 }
 
 #[test]
 fn capillary_pair_conserves_energy() {
-    let mut p = particles(vec![Vec3::zeros(), Vec3::new(60e-9, 0.0, 0.0), Vec3::new(30e-9, 40e-9, 0.0)], vec![R, R, R]);
+    let mut p = particles(
+        vec![
+            Vec3::zeros(),
+            Vec3::new(60e-9, 0.0, 0.0),
+            Vec3::new(30e-9, 40e-9, 0.0),
+        ],
+        vec![R, R, R],
+    );
     let models: Vec<Box<dyn PairModel>> = vec![
         Box::new(LudingFriction::new(undamped_friction_no_slip()).unwrap()),
         Box::new(Capillary::new(CapillaryParams::default()).unwrap()),
@@ -257,19 +399,36 @@ fn capillary_pair_conserves_energy() {
     let mut sc = scene(models, &[], &p, 70e-9);
     let omega = sc.max_pair_frequency(&p);
     let t = run(&mut p, &mut sc, 100_000, 2000);
-    let swing = t.mech.iter().map(|e| (e - t.mech[0]).abs()).fold(0.0, f64::max);
+    let swing = t
+        .mech
+        .iter()
+        .map(|e| (e - t.mech[0]).abs())
+        .fold(0.0, f64::max);
     // Scale: the work the capillary force can do over the approach.
     let scale = 1e-9 * 30e-9;
     let ke = p.kinetic_translational() + p.kinetic_rotational();
-    assert!(ke > 1e-3 * scale, "the capillary force must have accelerated the particles");
-    assert!(swing <= (omega * DT).powi(2) / 4.0 * scale + 1e-3 * 0.01e-9 * 1e-9, "energy error {swing:e} J");
+    assert!(
+        ke > 1e-3 * scale,
+        "the capillary force must have accelerated the particles"
+    );
+    assert!(
+        swing <= (omega * DT).powi(2) / 4.0 * scale + 1e-3 * 0.01e-9 * 1e-9,
+        "energy error {swing:e} J"
+    );
     assert_momenta(&t);
 }
 
 #[test]
 fn three_particles_all_models_conserve_with_dissipation_accounted() {
     // A bonded pair hit by a third particle, with every model on and the paper's damping.
-    let mut p = particles(vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0), Vec3::new(R, 2.0 * R + 3e-9, 0.2 * R)], vec![R, R, R]);
+    let mut p = particles(
+        vec![
+            Vec3::zeros(),
+            Vec3::new(2.0 * R, 0.0, 0.0),
+            Vec3::new(R, 2.0 * R + 3e-9, 0.2 * R),
+        ],
+        vec![R, R, R],
+    );
     let models: Vec<Box<dyn PairModel>> = vec![
         Box::new(ElasticBond::new(BondParams::default()).unwrap()),
         Box::new(LudingFriction::new(FrictionParams::default()).unwrap()),
@@ -284,15 +443,31 @@ fn three_particles_all_models_conserve_with_dissipation_accounted() {
     // Contact events make the balance first order (see assert_first_order_balance).
     let scale = t.mech.iter().map(|e| e.abs()).fold(0.0, f64::max);
     let err = worst_error(&t.total);
-    assert!(err <= omega * DT / 8.0 * scale, "balance error {err:e} J of {scale:e} J");
-    assert!(sc.contact_count() > 0 || t.mech[0] > *t.mech.last().unwrap(), "the third particle must have hit the pair");
+    assert!(
+        err <= omega * DT / 8.0 * scale,
+        "balance error {err:e} J of {scale:e} J"
+    );
+    assert!(
+        sc.contact_count() > 0 || t.mech[0] > *t.mech.last().unwrap(),
+        "the third particle must have hit the pair"
+    );
     assert_momenta(&t);
 }
 
 /// Energy error of an undamped vibrating bond over 2e4 steps of `dt`.
 fn bond_energy_error(integrator: &mut dyn Integrator, dt: f64) -> f64 {
-    let mut p = particles(vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)], vec![R, R]);
-    let mut sc = scene(vec![Box::new(ElasticBond::new(BondParams::default().undamped()).unwrap())], &[[0, 1]], &p, 4.0 * R);
+    let mut p = particles(
+        vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)],
+        vec![R, R],
+    );
+    let mut sc = scene(
+        vec![Box::new(
+            ElasticBond::new(BondParams::default().undamped()).unwrap(),
+        )],
+        &[[0, 1]],
+        &p,
+        4.0 * R,
+    );
     p.pos[1] += Vec3::new(2e-3, 1e-3, 0.0) * R;
     p.omega[0] = Vec3::new(0.0, 0.0, 1e9);
     let e0 = sc.energy(&mut p).mechanical();
@@ -307,10 +482,22 @@ fn bond_energy_error(integrator: &mut dyn Integrator, dt: f64) -> f64 {
 #[test]
 fn integrators_show_their_documented_order() {
     use dem_core::SemiImplicitEuler;
-    let (vv1, vv2) = (bond_energy_error(&mut VelocityVerlet, 1e-14), bond_energy_error(&mut VelocityVerlet, 5e-15));
-    let (se1, se2) = (bond_energy_error(&mut SemiImplicitEuler, 1e-14), bond_energy_error(&mut SemiImplicitEuler, 5e-15));
+    let (vv1, vv2) = (
+        bond_energy_error(&mut VelocityVerlet, 1e-14),
+        bond_energy_error(&mut VelocityVerlet, 5e-15),
+    );
+    let (se1, se2) = (
+        bond_energy_error(&mut SemiImplicitEuler, 1e-14),
+        bond_energy_error(&mut SemiImplicitEuler, 5e-15),
+    );
     // Halving dt divides a p-th order energy error by 2^p (3 and 1.5 leave margin for the oscillation phase).
     assert!(vv1 / vv2 > 3.0, "velocity Verlet: {vv1:e} -> {vv2:e}");
-    assert!(se1 / se2 > 1.5 && se1 / se2 < 3.0, "semi-implicit Euler: {se1:e} -> {se2:e}");
-    assert!(se2 > 10.0 * vv2, "Verlet must be far more accurate at the same dt");
+    assert!(
+        se1 / se2 > 1.5 && se1 / se2 < 3.0,
+        "semi-implicit Euler: {se1:e} -> {se2:e}"
+    );
+    assert!(
+        se2 > 10.0 * vv2,
+        "Verlet must be far more accurate at the same dt"
+    );
 }

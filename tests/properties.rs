@@ -7,7 +7,10 @@
 //! still failing on any sign or lever-arm error (those are O(1) relative).
 
 use contact_models::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring};
-use contact_models::{BondParams, Capillary, CapillaryParams, ElasticBond, FrictionParams, Hamaker, LudingFriction, VdwParams};
+use contact_models::{
+    BondParams, Capillary, CapillaryParams, ElasticBond, FrictionParams, Hamaker, LudingFriction,
+    VdwParams,
+};
 use dem_core::{BondList, Inertia, PairModel, Particles, Scene, Vec3};
 use nalgebra::{Rotation3, Unit};
 use proptest::prelude::*;
@@ -19,7 +22,9 @@ fn vec3(range: f64) -> impl Strategy<Value = Vec3> {
 }
 
 fn unit() -> impl Strategy<Value = Vec3> {
-    vec3(1.0).prop_filter("non-zero", |v| v.norm() > 0.1).prop_map(|v| v.normalize())
+    vec3(1.0)
+        .prop_filter("non-zero", |v| v.norm() > 0.1)
+        .prop_map(|v| v.normalize())
 }
 
 /// A two-particle configuration: centres, radii, velocities, spins.
@@ -32,12 +37,26 @@ struct Pair {
 }
 
 fn pair(gap_lo: f64, gap_hi: f64) -> impl Strategy<Value = Pair> {
-    (vec3(1e-7), unit(), gap_lo..gap_hi, 0.6f64..1.4, 0.6f64..1.4, vec3(50.0), vec3(50.0), vec3(3e9), vec3(3e9)).prop_map(
-        |(x0, n, gap, a, b, v0, v1, w0, w1)| {
-            let r = [a * R, b * R];
-            Pair { x: [x0, x0 + n * (r[0] + r[1] + gap)], r, v: [v0, v1], w: [w0, w1] }
-        },
+    (
+        vec3(1e-7),
+        unit(),
+        gap_lo..gap_hi,
+        0.6f64..1.4,
+        0.6f64..1.4,
+        vec3(50.0),
+        vec3(50.0),
+        vec3(3e9),
+        vec3(3e9),
     )
+        .prop_map(|(x0, n, gap, a, b, v0, v1, w0, w1)| {
+            let r = [a * R, b * R];
+            Pair {
+                x: [x0, x0 + n * (r[0] + r[1] + gap)],
+                r,
+                v: [v0, v1],
+                w: [w0, w1],
+            }
+        })
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -84,11 +103,20 @@ fn forces(kind: Kind, c: &Pair, steps: usize) -> (Particles, [Vec3; 4]) {
 
 fn check_third_law(p: &Particles, f: &[Vec3; 4]) -> Result<(), TestCaseError> {
     let scale = f[0].norm().max(f[1].norm()).max(1e-30);
-    prop_assert!((f[0] + f[1]).norm() <= 1e-9 * scale, "forces not opposite: {:?} {:?}", f[0], f[1]);
+    prop_assert!(
+        (f[0] + f[1]).norm() <= 1e-9 * scale,
+        "forces not opposite: {:?} {:?}",
+        f[0],
+        f[1]
+    );
     // Total torque about the origin: x_i x f_i + tau_i summed.
     let total = p.pos[0].cross(&f[0]) + p.pos[1].cross(&f[1]) + f[2] + f[3];
     let tscale = (p.pos[0].norm() + p.pos[1].norm()) * scale + f[2].norm() + f[3].norm();
-    prop_assert!(total.norm() <= 1e-9 * tscale.max(1e-40), "angular momentum not conserved: {:?}", total);
+    prop_assert!(
+        total.norm() <= 1e-9 * tscale.max(1e-40),
+        "angular momentum not conserved: {:?}",
+        total
+    );
     Ok(())
 }
 

@@ -9,7 +9,10 @@ use nalgebra::Vector3;
 /// The authors' N = 150 aggregate if `../shared` is present, else a seeded random tree of
 /// touching spheres (the fallback keeps the bench self-contained).
 fn aggregate() -> (Vec<Vector3<f64>>, Vec<f64>, &'static str) {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/aggregates/authors_n150.txt");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/reference/aggregates/authors_n150.txt"
+    );
     if let Ok(a) = read_aggregate(std::path::Path::new(path), &ReadOptions::default()) {
         return (a.positions, a.radii, "authors_n150");
     }
@@ -19,7 +22,11 @@ fn aggregate() -> (Vec<Vector3<f64>>, Vec<f64>, &'static str) {
     let mut p = vec![Vector3::zeros()];
     while p.len() < 150 {
         let j = rng.random_range(0..p.len());
-        let u = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let u = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
         if u.norm() < 0.1 || u.norm() > 1.0 {
             continue;
         }
@@ -41,18 +48,30 @@ fn compacted(p: &[Vector3<f64>], s: f64) -> Vec<Vector3<f64>> {
 fn bench(c: &mut Criterion) {
     let (p, r, name) = aggregate();
     let mut g = c.benchmark_group(format!("n150/{name}"));
-    g.bench_function("coordination_number", |b| b.iter(|| coordination_number(black_box(&p), black_box(&r), 0.01)));
-    g.bench_function("convexity_3d", |b| b.iter(|| convexity_3d(black_box(&p), black_box(&r)).unwrap()));
-    g.bench_function("convexity_2d", |b| b.iter(|| convexity_2d(black_box(&p), black_box(&r)).unwrap()));
+    g.bench_function("coordination_number", |b| {
+        b.iter(|| coordination_number(black_box(&p), black_box(&r), 0.01))
+    });
+    g.bench_function("convexity_3d", |b| {
+        b.iter(|| convexity_3d(black_box(&p), black_box(&r)).unwrap())
+    });
+    g.bench_function("convexity_2d", |b| {
+        b.iter(|| convexity_2d(black_box(&p), black_box(&r)).unwrap())
+    });
     g.bench_function("convexity_3d_and_2d", |b| {
         b.iter(|| {
-            (convexity_3d(black_box(&p), black_box(&r)).unwrap(), convexity_2d(black_box(&p), black_box(&r)).unwrap())
+            (
+                convexity_3d(black_box(&p), black_box(&r)).unwrap(),
+                convexity_2d(black_box(&p), black_box(&r)).unwrap(),
+            )
         })
     });
     for s in [0.9, 0.8] {
         let q = compacted(&p, s);
         let u = union_volume(&q, &r);
-        eprintln!("shrunk x{s}: {} overlapping pairs, {} triple overlaps", u.overlapping_pairs, u.triple_overlaps);
+        eprintln!(
+            "shrunk x{s}: {} overlapping pairs, {} triple overlaps",
+            u.overlapping_pairs, u.triple_overlaps
+        );
         g.bench_function(format!("shrunk_{s}/coordination_number"), |b| {
             b.iter(|| coordination_number(black_box(&q), black_box(&r), 0.01))
         });

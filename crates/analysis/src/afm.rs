@@ -21,13 +21,21 @@ pub struct AfmFilter {
 impl AfmFilter {
     /// A filter at rest (zero output) with natural angular frequency `omega0` (rad/s).
     pub fn new(omega0: f64) -> Self {
-        Self { omega0, x1: 0.0, g: 0.0 }
+        Self {
+            omega0,
+            x1: 0.0,
+            g: 0.0,
+        }
     }
 
     /// A filter in steady state at `value` (both sections settled), so a constant input
     /// passes unchanged.
     pub fn settled(omega0: f64, value: f64) -> Self {
-        Self { omega0, x1: value, g: value }
+        Self {
+            omega0,
+            x1: value,
+            g: value,
+        }
     }
 
     /// Apply input `force` for a time `dt` and return the apparent (measured) force at

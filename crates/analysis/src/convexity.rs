@@ -22,13 +22,21 @@ pub struct Convexity3d {
 /// 3D convexity `vol(union of spheres) / vol(convex hull of spheres)`; see
 /// [`union_volume`] and [`hull_volume_spheres`] for the methods and their exactness.
 /// Exact (to rounding) for equal radii without triple overlaps.
-pub fn convexity_3d(positions: &[Vector3<f64>], radii: &[f64]) -> Result<Convexity3d, GeometryError> {
+pub fn convexity_3d(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+) -> Result<Convexity3d, GeometryError> {
     validate(positions, radii)?;
     let u = union_volume(positions, radii);
     let h = hull_volume_spheres(positions, radii);
     let value = (u.value / h.value).min(1.0);
     let error = value * (u.error / u.value + h.error / h.value);
-    Ok(Convexity3d { value, error, union_volume: u, hull_volume: h })
+    Ok(Convexity3d {
+        value,
+        error,
+        union_volume: u,
+        hull_volume: h,
+    })
 }
 
 /// Convexity of one projection.
@@ -62,7 +70,10 @@ pub struct Convexity2d {
 /// the discs, for each axis projection. The union area is exact (boundary arcs and Green's
 /// theorem, [`union_area_discs`]); the hull area is exact for equal radii and a bounded
 /// approximation otherwise ([`hull_area_discs`]).
-pub fn convexity_2d(positions: &[Vector3<f64>], radii: &[f64]) -> Result<Convexity2d, GeometryError> {
+pub fn convexity_2d(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+) -> Result<Convexity2d, GeometryError> {
     validate(positions, radii)?;
     let (p, r, _) = normalise(positions, radii);
     let one = |f: fn(&Vector3<f64>) -> Vector2<f64>| {
@@ -70,7 +81,12 @@ pub fn convexity_2d(positions: &[Vector3<f64>], radii: &[f64]) -> Result<Convexi
         let u = union_area_discs(&c, &r);
         let h = hull_area_discs(&c, &r);
         let value = (u / h.value).min(1.0);
-        Projection { value, error: value * h.error / h.value, union_area: u, hull_area: h }
+        Projection {
+            value,
+            error: value * h.error / h.value,
+            union_area: u,
+            hull_area: h,
+        }
     };
     let s2 = (radii.iter().sum::<f64>() / radii.len() as f64).powi(2);
     let scale = |mut q: Projection| {
@@ -82,5 +98,10 @@ pub fn convexity_2d(positions: &[Vector3<f64>], radii: &[f64]) -> Result<Convexi
     let xy = scale(one(|q| Vector2::new(q.x, q.y)));
     let xz = scale(one(|q| Vector2::new(q.x, q.z)));
     let yz = scale(one(|q| Vector2::new(q.y, q.z)));
-    Ok(Convexity2d { xy, xz, yz, mean: (xy.value + xz.value + yz.value) / 3.0 })
+    Ok(Convexity2d {
+        xy,
+        xz,
+        yz,
+        mean: (xy.value + xz.value + yz.value) / 3.0,
+    })
 }

@@ -11,7 +11,11 @@ pub const DEFAULT_GAP_FRACTION: f64 = 0.01;
 /// `|x_i - x_j| - r_i - r_j` is below `gap_fraction * (r_i + r_j)`, i.e. `gap_fraction`
 /// times the primary diameter (for unequal radii the pair's mean diameter). Overlapping
 /// pairs count. Found with a cell list, O(N) for bounded density.
-pub fn neighbour_pairs(positions: &[Vector3<f64>], radii: &[f64], gap_fraction: f64) -> Vec<(usize, usize)> {
+pub fn neighbour_pairs(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+    gap_fraction: f64,
+) -> Vec<(usize, usize)> {
     let mut out = Vec::with_capacity(2 * positions.len());
     let n = positions.len().min(radii.len());
     let (positions, radii) = (&positions[..n], &radii[..n]);
@@ -20,7 +24,13 @@ pub fn neighbour_pairs(positions: &[Vector3<f64>], radii: &[f64], gap_fraction: 
     }
     let g = gap_fraction.max(0.0);
     let rmax = radii.iter().fold(0.0f64, |a, &b| a.max(b));
-    pairs_within(positions, radii, 2.0 * rmax * g, |a, b| g * (a + b), |i, j, _| out.push((i, j)));
+    pairs_within(
+        positions,
+        radii,
+        2.0 * rmax * g,
+        |a, b| g * (a + b),
+        |i, j, _| out.push((i, j)),
+    );
     out
 }
 
@@ -43,12 +53,22 @@ pub fn coordination_number(positions: &[Vector3<f64>], radii: &[f64], gap_fracti
     let g = gap_fraction.max(0.0);
     let rmax = radii[..n].iter().fold(0.0f64, |a, &b| a.max(b));
     let mut pairs = 0usize;
-    pairs_within(&positions[..n], &radii[..n], 2.0 * rmax * g, |a, b| g * (a + b), |_, _, _| pairs += 1);
+    pairs_within(
+        &positions[..n],
+        &radii[..n],
+        2.0 * rmax * g,
+        |a, b| g * (a + b),
+        |_, _, _| pairs += 1,
+    );
     2.0 * pairs as f64 / n as f64
 }
 
 /// Number of neighbours of every sphere (the `N_nb,i` of Eq. 26).
-pub fn neighbour_counts(positions: &[Vector3<f64>], radii: &[f64], gap_fraction: f64) -> Vec<usize> {
+pub fn neighbour_counts(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+    gap_fraction: f64,
+) -> Vec<usize> {
     let mut counts = vec![0usize; positions.len().min(radii.len())];
     for (i, j) in neighbour_pairs(positions, radii, gap_fraction) {
         counts[i] += 1;

@@ -46,7 +46,9 @@ pub fn union_area_discs(centres: &[Vector2<f64>], radii: &[f64]) -> f64 {
                 continue; // disc j inside disc i
             }
             let phi = dv.y.atan2(dv.x);
-            let alpha = ((ri * ri + d * d - rj * rj) / (2.0 * ri * d)).clamp(-1.0, 1.0).acos();
+            let alpha = ((ri * ri + d * d - rj * rj) / (2.0 * ri * d))
+                .clamp(-1.0, 1.0)
+                .acos();
             let a = (phi - alpha).rem_euclid(TAU);
             let b = a + 2.0 * alpha;
             if b > TAU {
@@ -57,7 +59,8 @@ pub fn union_area_discs(centres: &[Vector2<f64>], radii: &[f64]) -> f64 {
             }
         }
         let arc = |t1: f64, t2: f64| {
-            0.5 * (ri * ri * (t2 - t1) + ri * ci.x * (t2.sin() - t1.sin()) - ri * ci.y * (t2.cos() - t1.cos()))
+            0.5 * (ri * ri * (t2 - t1) + ri * ci.x * (t2.sin() - t1.sin())
+                - ri * ci.y * (t2.cos() - t1.cos()))
         };
         if cover.is_empty() {
             total += PI * ri * ri;
@@ -118,15 +121,23 @@ pub struct Estimate {
 pub fn hull_area_discs(centres: &[Vector2<f64>], radii: &[f64]) -> Estimate {
     let n = centres.len().min(radii.len());
     if n == 0 {
-        return Estimate { value: 0.0, error: 0.0 };
+        return Estimate {
+            value: 0.0,
+            error: 0.0,
+        };
     }
     let (c, r) = (&centres[..n], &radii[..n]);
     let scale = r.iter().sum::<f64>() / n as f64;
     let eps = 1e-10 * scale * (1.0 + c.iter().fold(0.0f64, |a, p| a.max(p.norm())) / scale);
-    let (rlo, rhi) = r.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    let (rlo, rhi) = r.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    });
     let (a, p, h) = polygon_measures(c, eps);
     if rhi - rlo <= 1e-12 * rhi {
-        return Estimate { value: a + p * rhi + PI * rhi * rhi, error: 0.0 };
+        return Estimate {
+            value: a + p * rhi + PI * rhi * rhi,
+            error: 0.0,
+        };
     }
     // Discs that cannot reach beyond (hull of centres) + r_min are skipped.
     let hv: Vec<Vector2<f64>> = h.iter().map(|&i| c[i]).collect();
@@ -155,12 +166,18 @@ pub fn hull_area_discs(centres: &[Vector2<f64>], radii: &[f64]) -> Estimate {
         }
     }
     if pts.is_empty() {
-        return Estimate { value: a + p * rlo + PI * rlo * rlo, error: 0.0 };
+        return Estimate {
+            value: a + p * rlo + PI * rlo * rlo,
+            error: 0.0,
+        };
     }
     let (as_, ps, _) = polygon_measures(&pts, eps);
     let e = rhi * (1.0 - (PI / K as f64).cos());
     let hi = as_ + ps * e + PI * e * e;
     // The hull always contains the hull of centres grown by r_min (exact lower bound).
     let lo = as_.max(a + p * rlo + PI * rlo * rlo);
-    Estimate { value: 0.5 * (lo + hi), error: 0.5 * (hi - lo) }
+    Estimate {
+        value: 0.5 * (lo + hi),
+        error: 0.5 * (hi - lo),
+    }
 }

@@ -17,13 +17,26 @@ pub fn radius_of_gyration(positions: &[Vector3<f64>], radii: &[f64]) -> f64 {
     }
     let w: Vec<f64> = radii[..n].iter().map(|r| r * r * r).collect();
     let wsum: f64 = w.iter().sum();
-    let cm = positions[..n].iter().zip(&w).fold(Vector3::zeros(), |a, (p, &m)| a + p * m) / wsum;
-    let s: f64 = positions[..n].iter().zip(&w).map(|(p, &m)| m * (p - cm).norm_squared()).sum();
+    let cm = positions[..n]
+        .iter()
+        .zip(&w)
+        .fold(Vector3::zeros(), |a, (p, &m)| a + p * m)
+        / wsum;
+    let s: f64 = positions[..n]
+        .iter()
+        .zip(&w)
+        .map(|(p, &m)| m * (p - cm).norm_squared())
+        .sum();
     (s / wsum).sqrt()
 }
 
 /// Fractal prefactor implied by Eq. 24 at a given dimension: `k_f = N / (R_g / r)^D_f`.
-pub fn fractal_prefactor(n: usize, radius_of_gyration: f64, primary_radius: f64, fractal_dimension: f64) -> f64 {
+pub fn fractal_prefactor(
+    n: usize,
+    radius_of_gyration: f64,
+    primary_radius: f64,
+    fractal_dimension: f64,
+) -> f64 {
     n as f64 / (radius_of_gyration / primary_radius).powf(fractal_dimension)
 }
 
@@ -77,7 +90,11 @@ pub fn fractal_dimension(positions: &[Vector3<f64>], radii: &[f64]) -> Option<Fr
         }
     }
     let (slope, se) = ols_slope(&xs, &ys)?;
-    Some(FractalDimension { value: slope, std_error: se, points: xs.len() })
+    Some(FractalDimension {
+        value: slope,
+        std_error: se,
+        points: xs.len(),
+    })
 }
 
 /// Least-squares slope and its standard error.
@@ -95,6 +112,10 @@ pub(crate) fn ols_slope(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     }
     let slope = sxy / sxx;
     let icpt = my - slope * mx;
-    let ss: f64 = x.iter().zip(y).map(|(a, b)| (b - icpt - slope * a).powi(2)).sum();
+    let ss: f64 = x
+        .iter()
+        .zip(y)
+        .map(|(a, b)| (b - icpt - slope * a).powi(2))
+        .sum();
     Some((slope, (ss / (n - 2) as f64 / sxx).sqrt()))
 }

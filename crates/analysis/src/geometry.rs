@@ -35,7 +35,10 @@ pub enum GeometryError {
 /// Check lengths, finiteness and positive radii.
 pub fn validate(positions: &[Vector3<f64>], radii: &[f64]) -> Result<(), GeometryError> {
     if positions.len() != radii.len() {
-        return Err(GeometryError::LengthMismatch { positions: positions.len(), radii: radii.len() });
+        return Err(GeometryError::LengthMismatch {
+            positions: positions.len(),
+            radii: radii.len(),
+        });
     }
     if positions.is_empty() {
         return Err(GeometryError::Empty);
@@ -54,7 +57,10 @@ pub fn validate(positions: &[Vector3<f64>], radii: &[f64]) -> Result<(), Geometr
 /// Positions centred on their centroid and divided by the mean radius, so that
 /// tolerances inside the geometry code can be absolute. Returns `(positions, radii, scale)`
 /// with `original = scale * normalised + centroid`.
-pub(crate) fn normalise(positions: &[Vector3<f64>], radii: &[f64]) -> (Vec<Vector3<f64>>, Vec<f64>, f64) {
+pub(crate) fn normalise(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+) -> (Vec<Vector3<f64>>, Vec<f64>, f64) {
     let n = positions.len().max(1) as f64;
     let centroid = positions.iter().fold(Vector3::zeros(), |a, p| a + p) / n;
     let scale = radii.iter().sum::<f64>() / n;
@@ -66,7 +72,11 @@ pub(crate) fn normalise(positions: &[Vector3<f64>], radii: &[f64]) -> (Vec<Vecto
 
 /// Whether all radii agree to 1e-12 relative (then the exact equal-radius formulas apply).
 pub(crate) fn equal_radii(radii: &[f64]) -> bool {
-    let (lo, hi) = radii.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+    let (lo, hi) = radii
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| {
+            (lo.min(r), hi.max(r))
+        });
     hi - lo <= 1e-12 * hi
 }
 
@@ -109,7 +119,9 @@ impl CellList {
             hi = hi.sup(p);
         }
         // Keep coordinates below 2^20 cells per axis; coarser cells stay correct.
-        let h = h.max((hi - lo).max() / ((1u64 << 20) as f64)).max(f64::MIN_POSITIVE);
+        let h = h
+            .max((hi - lo).max() / ((1u64 << 20) as f64))
+            .max(f64::MIN_POSITIVE);
         let inv = 1.0 / h;
         let mut keyed: Vec<(u64, u32)> = positions
             .iter()
@@ -117,7 +129,10 @@ impl CellList {
             .map(|(i, p)| {
                 let c = (p - lo) * inv;
                 // +1 so that the neighbour `i - 1` never underflows.
-                (pack(c.x as u64 + 1, c.y as u64 + 1, c.z as u64 + 1), i as u32)
+                (
+                    pack(c.x as u64 + 1, c.y as u64 + 1, c.z as u64 + 1),
+                    i as u32,
+                )
             })
             .collect();
         keyed.sort_unstable_by_key(|e| e.0);
@@ -145,7 +160,11 @@ impl CellList {
             }
         }
         let order = keyed.into_iter().map(|e| e.1).collect();
-        Self { order, cells, table }
+        Self {
+            order,
+            cells,
+            table,
+        }
     }
 
     #[inline]
@@ -189,7 +208,12 @@ impl CellList {
                 pair_with(ci + 1);
             }
             let (ix, iy, iz) = (key >> (2 * BITS), (key >> BITS) & MASK, key & MASK);
-            for (x, y) in [(ix, iy + 1), (ix + 1, iy - 1), (ix + 1, iy), (ix + 1, iy + 1)] {
+            for (x, y) in [
+                (ix, iy + 1),
+                (ix + 1, iy - 1),
+                (ix + 1, iy),
+                (ix + 1, iy + 1),
+            ] {
                 let (a, b) = self.column((x << BITS) | y);
                 for (c2, cell) in cells.iter().enumerate().take(b).skip(a) {
                     let z = cell.0 & MASK;

@@ -30,7 +30,10 @@ impl PolytopeMeasures {
     /// Volume of the parallel body at distance `r`: the convex hull of equal spheres of
     /// radius `r` centred on the points (Steiner formula).
     pub fn parallel_volume(&self, r: f64) -> f64 {
-        self.volume + self.area * r + self.mean_curvature * r * r + 4.0 / 3.0 * std::f64::consts::PI * r * r * r
+        self.volume
+            + self.area * r
+            + self.mean_curvature * r * r
+            + 4.0 / 3.0 * std::f64::consts::PI * r * r * r
     }
 }
 
@@ -127,7 +130,16 @@ pub(crate) fn hull3(p: &[Vector3<f64>], eps: f64) -> Hull3 {
             v.swap(1, 2);
             (n, d) = plane(p, v);
         }
-        faces.push(Work { f: Facet { v, n, d, nb: [usize::MAX; 3] }, alive: true, outside: Vec::new() });
+        faces.push(Work {
+            f: Facet {
+                v,
+                n,
+                d,
+                nb: [usize::MAX; 3],
+            },
+            alive: true,
+            outside: Vec::new(),
+        });
     }
     for f in 0..4 {
         for k in 0..3 {
@@ -212,7 +224,12 @@ pub(crate) fn hull3(p: &[Vector3<f64>], eps: f64) -> Hull3 {
             let v = [a, b, apex];
             let (n, d) = plane(p, v);
             faces.push(Work {
-                f: Facet { v, n, d, nb: [outer, usize::MAX, usize::MAX] },
+                f: Facet {
+                    v,
+                    n,
+                    d,
+                    nb: [outer, usize::MAX, usize::MAX],
+                },
                 alive: true,
                 outside: Vec::new(),
             });
@@ -291,8 +308,11 @@ pub(crate) fn hull2(p: &[Vector2<f64>], eps: f64) -> Vec<usize> {
     let mut h: Vec<usize> = Vec::with_capacity(2 * idx.len());
     for pass in 0..2 {
         let start = h.len();
-        let iter: Box<dyn Iterator<Item = &usize>> =
-            if pass == 0 { Box::new(idx.iter()) } else { Box::new(idx.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &usize>> = if pass == 0 {
+            Box::new(idx.iter())
+        } else {
+            Box::new(idx.iter().rev())
+        };
         for &i in iter {
             while h.len() >= start + 2 {
                 let (o, a) = (h[h.len() - 2], h[h.len() - 1]);
@@ -328,11 +348,15 @@ pub(crate) fn polygon_measures(p: &[Vector2<f64>], eps: f64) -> (f64, f64, Vec<u
 
 /// Steiner measures `V, S, M` of the convex hull of `p`, exact for every dimension
 /// (a point, a segment, a polygon, a polyhedron). `eps` is the flatness tolerance.
-pub(crate) fn polytope_measures(p: &[Vector3<f64>], eps: f64) -> (PolytopeMeasures, Option<Vec<Facet>>) {
+pub(crate) fn polytope_measures(
+    p: &[Vector3<f64>],
+    eps: f64,
+) -> (PolytopeMeasures, Option<Vec<Facet>>) {
     use std::f64::consts::PI;
     match hull3(p, eps) {
         Hull3::Full(facets) => {
-            let o = facets.iter().fold(Vector3::zeros(), |a, f| a + p[f.v[0]]) / facets.len() as f64;
+            let o =
+                facets.iter().fold(Vector3::zeros(), |a, f| a + p[f.v[0]]) / facets.len() as f64;
             let (mut v, mut s, mut m) = (0.0, 0.0, 0.0);
             for (fi, f) in facets.iter().enumerate() {
                 let (a, b, c) = (p[f.v[0]], p[f.v[1]], p[f.v[2]]);
@@ -349,9 +373,25 @@ pub(crate) fn polytope_measures(p: &[Vector3<f64>], eps: f64) -> (PolytopeMeasur
                     }
                 }
             }
-            (PolytopeMeasures { dim: 3, volume: v, area: s, mean_curvature: m }, Some(facets))
+            (
+                PolytopeMeasures {
+                    dim: 3,
+                    volume: v,
+                    area: s,
+                    mean_curvature: m,
+                },
+                Some(facets),
+            )
         }
-        Hull3::Flat(0) => (PolytopeMeasures { dim: 0, volume: 0.0, area: 0.0, mean_curvature: 0.0 }, None),
+        Hull3::Flat(0) => (
+            PolytopeMeasures {
+                dim: 0,
+                volume: 0.0,
+                area: 0.0,
+                mean_curvature: 0.0,
+            },
+            None,
+        ),
         Hull3::Flat(1) => {
             let (far, _) = p.iter().enumerate().fold((0, -1.0), |(bi, bd), (i, q)| {
                 let d = (q - p[0]).norm_squared();
@@ -362,17 +402,38 @@ pub(crate) fn polytope_measures(p: &[Vector3<f64>], eps: f64) -> (PolytopeMeasur
                 }
             });
             let u = (p[far] - p[0]).normalize();
-            let (lo, hi) = p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
-                let t = u.dot(&(q - p[0]));
-                (lo.min(t), hi.max(t))
-            });
-            (PolytopeMeasures { dim: 1, volume: 0.0, area: 0.0, mean_curvature: PI * (hi - lo) }, None)
+            let (lo, hi) = p
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+                    let t = u.dot(&(q - p[0]));
+                    (lo.min(t), hi.max(t))
+                });
+            (
+                PolytopeMeasures {
+                    dim: 1,
+                    volume: 0.0,
+                    area: 0.0,
+                    mean_curvature: PI * (hi - lo),
+                },
+                None,
+            )
         }
         Hull3::Flat(_) => {
             let (e1, e2) = plane_basis(p);
-            let q: Vec<Vector2<f64>> = p.iter().map(|x| Vector2::new(e1.dot(x), e2.dot(x))).collect();
+            let q: Vec<Vector2<f64>> = p
+                .iter()
+                .map(|x| Vector2::new(e1.dot(x), e2.dot(x)))
+                .collect();
             let (area, perim, _) = polygon_measures(&q, eps);
-            (PolytopeMeasures { dim: 2, volume: 0.0, area: 2.0 * area, mean_curvature: PI * perim / 2.0 }, None)
+            (
+                PolytopeMeasures {
+                    dim: 2,
+                    volume: 0.0,
+                    area: 2.0 * area,
+                    mean_curvature: PI * perim / 2.0,
+                },
+                None,
+            )
         }
     }
 }

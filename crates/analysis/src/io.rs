@@ -26,11 +26,19 @@ pub fn write_csv(positions: &[Vector3<f64>], radii: &[f64]) -> String {
 
 /// Legacy VTK polydata: one vertex per sphere, a `radius` point array and any
 /// `extra` arrays. ParaView's Glyph filter (sphere, scale by `radius`) renders it.
-pub fn write_vtk(positions: &[Vector3<f64>], radii: &[f64], extra: &[PointArray<'_>], title: &str) -> String {
+pub fn write_vtk(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+    extra: &[PointArray<'_>],
+    title: &str,
+) -> String {
     let n = positions.len();
     let mut s = String::with_capacity(96 * n + 256);
     let title: String = title.chars().filter(|c| *c != '\n').take(200).collect();
-    let _ = write!(s, "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA\nPOINTS {n} double\n");
+    let _ = write!(
+        s,
+        "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA\nPOINTS {n} double\n"
+    );
     for p in positions {
         let _ = writeln!(s, "{:e} {:e} {:e}", p.x, p.y, p.z);
     }
@@ -38,7 +46,10 @@ pub fn write_vtk(positions: &[Vector3<f64>], radii: &[f64], extra: &[PointArray<
     for i in 0..n {
         let _ = writeln!(s, "1 {i}");
     }
-    let _ = write!(s, "POINT_DATA {n}\nSCALARS radius double 1\nLOOKUP_TABLE default\n");
+    let _ = write!(
+        s,
+        "POINT_DATA {n}\nSCALARS radius double 1\nLOOKUP_TABLE default\n"
+    );
     for r in radii {
         let _ = writeln!(s, "{r:e}");
     }
@@ -47,7 +58,11 @@ pub fn write_vtk(positions: &[Vector3<f64>], radii: &[f64], extra: &[PointArray<
         if a.components == 3 {
             let _ = writeln!(s, "VECTORS {} double", a.name);
         } else {
-            let _ = write!(s, "SCALARS {} double {}\nLOOKUP_TABLE default\n", a.name, a.components);
+            let _ = write!(
+                s,
+                "SCALARS {} double {}\nLOOKUP_TABLE default\n",
+                a.name, a.components
+            );
         }
         for chunk in a.values.chunks(a.components.max(1)) {
             let line: Vec<String> = chunk.iter().map(|v| format!("{v:e}")).collect();
@@ -113,7 +128,11 @@ pub struct ReadOptions {
 
 impl Default for ReadOptions {
     fn default() -> Self {
-        Self { columns: Columns::Auto, scale: Scale::Auto, primary_radius: 14e-9 }
+        Self {
+            columns: Columns::Auto,
+            scale: Scale::Auto,
+            primary_radius: 14e-9,
+        }
     }
 }
 
@@ -160,7 +179,11 @@ impl std::fmt::Display for Detected {
             Scale::Radius => format!("radius units x {:e} m", self.factor),
             _ => "metres".to_string(),
         };
-        let uhow = if self.scale_detected { "detected" } else { "given" };
+        let uhow = if self.scale_detected {
+            "detected"
+        } else {
+            "given"
+        };
         write!(f, "{fmt}, {cols} ({how}), {unit} ({uhow})")
     }
 }
@@ -237,7 +260,8 @@ pub struct ReadError {
 /// says what was detected.
 pub fn read_aggregate(path: &Path, opts: &ReadOptions) -> Result<ReadAggregate, ReadError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| err(&name, 0, 0, ReadErrorKind::Io(e.to_string())))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| err(&name, 0, 0, ReadErrorKind::Io(e.to_string())))?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = upto.iter().filter(|&&b| b == b'\n').count() + 1;
@@ -247,19 +271,40 @@ pub fn read_aggregate(path: &Path, opts: &ReadOptions) -> Result<ReadAggregate, 
 }
 
 fn err(file: &str, line: usize, column: usize, kind: ReadErrorKind) -> ReadError {
-    ReadError { file: file.to_string(), line, column, kind }
+    ReadError {
+        file: file.to_string(),
+        line,
+        column,
+        kind,
+    }
 }
 
 fn number(file: &str, line: usize, column: usize, cell: &str) -> Result<f64, ReadError> {
-    let v: f64 = cell.parse().map_err(|_| err(file, line, column, ReadErrorKind::NotANumber(cell.to_string())))?;
+    let v: f64 = cell.parse().map_err(|_| {
+        err(
+            file,
+            line,
+            column,
+            ReadErrorKind::NotANumber(cell.to_string()),
+        )
+    })?;
     if !v.is_finite() {
-        return Err(err(file, line, column, ReadErrorKind::NonFinite(cell.to_string())));
+        return Err(err(
+            file,
+            line,
+            column,
+            ReadErrorKind::NonFinite(cell.to_string()),
+        ));
     }
     Ok(v)
 }
 
 /// [`read_aggregate`] on text already in memory; `name` is used in errors.
-pub fn parse_aggregate(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate, ReadError> {
+pub fn parse_aggregate(
+    text: &str,
+    name: &str,
+    opts: &ReadOptions,
+) -> Result<ReadAggregate, ReadError> {
     let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
     if first.trim_start().to_ascii_lowercase().starts_with("# vtk") {
         return parse_vtk(text, name, opts);
@@ -297,7 +342,9 @@ pub fn parse_aggregate(text: &str, name: &str, opts: &ReadOptions) -> Result<Rea
                             name,
                             *line,
                             ci + 1,
-                            ReadErrorKind::Format(format!("unknown header column {c:?} (expected x, y, z, r)")),
+                            ReadErrorKind::Format(format!(
+                                "unknown header column {c:?} (expected x, y, z, r)"
+                            )),
                         ))
                     }
                 };
@@ -316,7 +363,12 @@ pub fn parse_aggregate(text: &str, name: &str, opts: &ReadOptions) -> Result<Rea
         }
     }
     if rows.is_empty() {
-        return Err(err(name, text.lines().count().max(1), 0, ReadErrorKind::Empty));
+        return Err(err(
+            name,
+            text.lines().count().max(1),
+            0,
+            ReadErrorKind::Empty,
+        ));
     }
     let mut values: Vec<[f64; 4]> = Vec::with_capacity(rows.len());
     for (line, cells) in &rows {
@@ -326,15 +378,27 @@ pub fn parse_aggregate(text: &str, name: &str, opts: &ReadOptions) -> Result<Rea
                     name,
                     *line,
                     ci + 1,
-                    ReadErrorKind::MissingColumn { found: cells.iter().filter(|c| !c.is_empty()).count() },
+                    ReadErrorKind::MissingColumn {
+                        found: cells.iter().filter(|c| !c.is_empty()).count(),
+                    },
                 ));
             }
         }
         if cells.len() < 4 {
-            return Err(err(name, *line, cells.len() + 1, ReadErrorKind::MissingColumn { found: cells.len() }));
+            return Err(err(
+                name,
+                *line,
+                cells.len() + 1,
+                ReadErrorKind::MissingColumn { found: cells.len() },
+            ));
         }
         if cells.len() > 4 {
-            return Err(err(name, *line, 5, ReadErrorKind::ExtraColumn { found: cells.len() }));
+            return Err(err(
+                name,
+                *line,
+                5,
+                ReadErrorKind::ExtraColumn { found: cells.len() },
+            ));
         }
         let mut v = [0.0; 4];
         for (ci, c) in cells.iter().enumerate() {
@@ -345,9 +409,11 @@ pub fn parse_aggregate(text: &str, name: &str, opts: &ReadOptions) -> Result<Rea
     // Column order.
     let (columns, columns_detected) = match (map, opts.columns) {
         (Some(_), _) => (Columns::Xyzr, false),
-        (None, Columns::Auto) => {
-            (detect_columns(&values).map_err(|m| err(name, rows[0].0, 0, ReadErrorKind::Ambiguous(m)))?, true)
-        }
+        (None, Columns::Auto) => (
+            detect_columns(&values)
+                .map_err(|m| err(name, rows[0].0, 0, ReadErrorKind::Ambiguous(m)))?,
+            true,
+        ),
         (None, c) => (c, false),
     };
     let m = match (map, columns) {
@@ -358,18 +424,34 @@ pub fn parse_aggregate(text: &str, name: &str, opts: &ReadOptions) -> Result<Rea
     for ((line, _), v) in rows.iter().zip(&values) {
         let r = v[m[3]];
         if r <= 0.0 {
-            return Err(err(name, *line, m[3] + 1, ReadErrorKind::NonPositiveRadius(r)));
+            return Err(err(
+                name,
+                *line,
+                m[3] + 1,
+                ReadErrorKind::NonPositiveRadius(r),
+            ));
         }
     }
     let radii: Vec<f64> = values.iter().map(|v| v[m[3]]).collect();
-    let (scale, factor, scale_detected) =
-        resolve_scale(&radii, opts).map_err(|msg| err(name, rows[0].0, m[3] + 1, ReadErrorKind::Ambiguous(msg)))?;
-    let positions = values.iter().map(|v| Vector3::new(v[m[0]], v[m[1]], v[m[2]]) * factor).collect();
+    let (scale, factor, scale_detected) = resolve_scale(&radii, opts)
+        .map_err(|msg| err(name, rows[0].0, m[3] + 1, ReadErrorKind::Ambiguous(msg)))?;
+    let positions = values
+        .iter()
+        .map(|v| Vector3::new(v[m[0]], v[m[1]], v[m[2]]) * factor)
+        .collect();
     let radii = radii.iter().map(|r| r * factor).collect();
     Ok(ReadAggregate {
         positions,
         radii,
-        detected: Detected { format, columns, header: map.is_some(), columns_detected, scale, scale_detected, factor },
+        detected: Detected {
+            format,
+            columns,
+            header: map.is_some(),
+            columns_detected,
+            scale,
+            scale_detected,
+            factor,
+        },
     })
 }
 
@@ -412,7 +494,10 @@ fn resolve_scale(radii: &[f64], opts: &ReadOptions) -> Result<(Scale, f64, bool)
 
 fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate, ReadError> {
     // Tokens with their line numbers, skipping the two header lines (version, title).
-    let mut lines = text.lines().enumerate().skip_while(|(_, l)| l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .skip_while(|(_, l)| l.trim().is_empty());
     lines.next(); // "# vtk DataFile Version x"
     lines.next(); // title
     let mut toks: Vec<(usize, &str)> = Vec::new();
@@ -420,30 +505,55 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         toks.extend(l.split_whitespace().map(|t| (k + 1, t)));
     }
     let last_line = text.lines().count().max(1);
-    let end = |what: &str| err(name, last_line, 0, ReadErrorKind::Format(format!("unexpected end of file: {what}")));
-    let find =
-        |key: &str, from: usize| toks[from..].iter().position(|t| t.1.eq_ignore_ascii_case(key)).map(|p| p + from);
+    let end = |what: &str| {
+        err(
+            name,
+            last_line,
+            0,
+            ReadErrorKind::Format(format!("unexpected end of file: {what}")),
+        )
+    };
+    let find = |key: &str, from: usize| {
+        toks[from..]
+            .iter()
+            .position(|t| t.1.eq_ignore_ascii_case(key))
+            .map(|p| p + from)
+    };
     if let Some(&(line, t)) = toks.first() {
         if !t.eq_ignore_ascii_case("ASCII") {
-            return Err(err(name, line, 1, ReadErrorKind::Format(format!("only ASCII VTK is supported, found {t:?}"))));
+            return Err(err(
+                name,
+                line,
+                1,
+                ReadErrorKind::Format(format!("only ASCII VTK is supported, found {t:?}")),
+            ));
         }
     }
     if let Some(i) = find("DATASET", 0) {
         if let Some(&(line, t)) = toks.get(i + 1) {
             if !t.eq_ignore_ascii_case("POLYDATA") && !t.eq_ignore_ascii_case("UNSTRUCTURED_GRID") {
-                return Err(err(name, line, 2, ReadErrorKind::Format(format!("unsupported dataset {t:?}"))));
+                return Err(err(
+                    name,
+                    line,
+                    2,
+                    ReadErrorKind::Format(format!("unsupported dataset {t:?}")),
+                ));
             }
         }
     }
     let pi = find("POINTS", 0).ok_or_else(|| end("no POINTS section"))?;
     let &(pline, ncell) = toks.get(pi + 1).ok_or_else(|| end("POINTS count"))?;
-    let n: usize = ncell.parse().map_err(|_| err(name, pline, 2, ReadErrorKind::NotANumber(ncell.into())))?;
+    let n: usize = ncell
+        .parse()
+        .map_err(|_| err(name, pline, 2, ReadErrorKind::NotANumber(ncell.into())))?;
     if n == 0 {
         return Err(err(name, pline, 2, ReadErrorKind::Empty));
     }
     let mut coords = Vec::with_capacity(3 * n);
     let mut k = pi + 3;
-    let on_line = |line: usize, k: usize| -> usize { toks[..k].iter().rev().take_while(|t| t.0 == line).count() + 1 };
+    let on_line = |line: usize, k: usize| -> usize {
+        toks[..k].iter().rev().take_while(|t| t.0 == line).count() + 1
+    };
     for _ in 0..3 * n {
         let &(line, t) = toks.get(k).ok_or_else(|| end("POINTS values"))?;
         if t.parse::<f64>().is_err()
@@ -451,7 +561,14 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
             && !t.eq_ignore_ascii_case("nan")
             && !t.eq_ignore_ascii_case("inf")
         {
-            return Err(err(name, line, on_line(line, k), ReadErrorKind::MissingColumn { found: coords.len() % 3 }));
+            return Err(err(
+                name,
+                line,
+                on_line(line, k),
+                ReadErrorKind::MissingColumn {
+                    found: coords.len() % 3,
+                },
+            ));
         }
         coords.push(number(name, line, on_line(line, k), t)?);
         k += 1;
@@ -460,8 +577,9 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
     let mut ri = None;
     let mut s = k;
     while let Some(i) = find("SCALARS", s) {
-        if toks.get(i + 1).is_some_and(|t| t.1.to_ascii_lowercase().contains("radius") || t.1.eq_ignore_ascii_case("r"))
-        {
+        if toks.get(i + 1).is_some_and(|t| {
+            t.1.to_ascii_lowercase().contains("radius") || t.1.eq_ignore_ascii_case("r")
+        }) {
             ri = Some(i);
             break;
         }
@@ -472,7 +590,10 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
     if toks.get(k).is_some_and(|t| t.1.parse::<usize>().is_ok()) {
         k += 1; // component count
     }
-    if toks.get(k).is_some_and(|t| t.1.eq_ignore_ascii_case("LOOKUP_TABLE")) {
+    if toks
+        .get(k)
+        .is_some_and(|t| t.1.eq_ignore_ascii_case("LOOKUP_TABLE"))
+    {
         k += 2;
     }
     let mut radii = Vec::with_capacity(n);
@@ -488,9 +609,12 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         where_.push((line, col));
         k += 1;
     }
-    let (scale, factor, scale_detected) =
-        resolve_scale(&radii, opts).map_err(|m| err(name, where_[0].0, where_[0].1, ReadErrorKind::Ambiguous(m)))?;
-    let positions = coords.chunks(3).map(|c| Vector3::new(c[0], c[1], c[2]) * factor).collect();
+    let (scale, factor, scale_detected) = resolve_scale(&radii, opts)
+        .map_err(|m| err(name, where_[0].0, where_[0].1, ReadErrorKind::Ambiguous(m)))?;
+    let positions = coords
+        .chunks(3)
+        .map(|c| Vector3::new(c[0], c[1], c[2]) * factor)
+        .collect();
     let radii = radii.into_iter().map(|r| r * factor).collect();
     Ok(ReadAggregate {
         positions,

@@ -29,10 +29,13 @@ pub mod stats;
 
 pub use afm::{afm_filter, afm_filter_uniform, step_response, AfmFilter};
 pub use convexity::{convexity_2d, convexity_3d, Convexity2d, Convexity3d, Projection};
-pub use coordination::{coordination_number, neighbour_counts, neighbour_pairs, DEFAULT_GAP_FRACTION};
+pub use coordination::{
+    coordination_number, neighbour_counts, neighbour_pairs, DEFAULT_GAP_FRACTION,
+};
 pub use discs::{hull_area_discs, union_area_discs, Estimate};
 pub use fractal::{
-    fractal_dimension, fractal_prefactor, radius_of_gyration, FractalDimension, DEFAULT_FRACTAL_DIMENSION,
+    fractal_dimension, fractal_prefactor, radius_of_gyration, FractalDimension,
+    DEFAULT_FRACTAL_DIMENSION,
 };
 pub use geometry::{validate, GeometryError};
 pub use hull::PolytopeMeasures;
@@ -54,7 +57,11 @@ pub struct AnalysisOptions {
 
 impl Default for AnalysisOptions {
     fn default() -> Self {
-        Self { gap_fraction: DEFAULT_GAP_FRACTION, fractal_dimension: DEFAULT_FRACTAL_DIMENSION, primary_radius: None }
+        Self {
+            gap_fraction: DEFAULT_GAP_FRACTION,
+            fractal_dimension: DEFAULT_FRACTAL_DIMENSION,
+            primary_radius: None,
+        }
     }
 }
 
@@ -78,11 +85,17 @@ pub struct Morphology {
 }
 
 /// Compute every quantity of [`Morphology`].
-pub fn analyze(positions: &[Vector3<f64>], radii: &[f64], opts: &AnalysisOptions) -> Result<Morphology, GeometryError> {
+pub fn analyze(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+    opts: &AnalysisOptions,
+) -> Result<Morphology, GeometryError> {
     validate(positions, radii)?;
     let n = positions.len();
     let rg = radius_of_gyration(positions, radii);
-    let r = opts.primary_radius.unwrap_or(radii.iter().sum::<f64>() / n as f64);
+    let r = opts
+        .primary_radius
+        .unwrap_or(radii.iter().sum::<f64>() / n as f64);
     Ok(Morphology {
         n,
         radius_of_gyration: rg,

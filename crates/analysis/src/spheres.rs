@@ -98,12 +98,21 @@ pub(crate) fn triple_intersects(
 pub fn union_volume(positions: &[Vector3<f64>], radii: &[f64]) -> UnionVolume {
     let n = positions.len().min(radii.len());
     if n == 0 {
-        return UnionVolume { value: 0.0, error: 0.0, triple_overlaps: 0, overlapping_pairs: 0 };
+        return UnionVolume {
+            value: 0.0,
+            error: 0.0,
+            triple_overlaps: 0,
+            overlapping_pairs: 0,
+        };
     }
     let (p, r, s) = crate::geometry::normalise(&positions[..n], &radii[..n]);
     let u = union_volume_normalised(&p, &r);
     let s3 = s * s * s;
-    UnionVolume { value: u.value * s3, error: u.error * s3, ..u }
+    UnionVolume {
+        value: u.value * s3,
+        error: u.error * s3,
+        ..u
+    }
 }
 
 fn union_volume_normalised(p: &[Vector3<f64>], r: &[f64]) -> UnionVolume {
@@ -153,7 +162,12 @@ fn union_volume_normalised(p: &[Vector3<f64>], r: &[f64]) -> UnionVolume {
         }
     }
     if triples.is_empty() {
-        return UnionVolume { value: total, error: 0.0, triple_overlaps: 0, overlapping_pairs: pairs };
+        return UnionVolume {
+            value: total,
+            error: 0.0,
+            triple_overlaps: 0,
+            overlapping_pairs: pairs,
+        };
     }
     // The remainder splits over the connected components of the overlap graph restricted
     // to T: every higher-order term lies inside one of them.
@@ -191,7 +205,12 @@ fn union_volume_normalised(p: &[Vector3<f64>], r: &[f64]) -> UnionVolume {
         remainder += vol_t;
         err += e;
     }
-    UnionVolume { value: total + remainder, error: err, triple_overlaps: triples.len(), overlapping_pairs: pairs }
+    UnionVolume {
+        value: total + remainder,
+        error: err,
+        triple_overlaps: triples.len(),
+        overlapping_pairs: pairs,
+    }
 }
 
 /// Gauss–Legendre nodes and weights on [-1, 1] (Newton on the Legendre recurrence).
@@ -226,10 +245,22 @@ fn gauss_legendre() -> &'static [(f64, f64)] {
 /// `int_a^b f` by 12-point Gauss–Legendre.
 fn gl(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64) -> f64 {
     let (m, h) = (0.5 * (a + b), 0.5 * (b - a));
-    gauss_legendre().iter().map(|&(x, w)| w * f(m + h * x)).sum::<f64>() * h
+    gauss_legendre()
+        .iter()
+        .map(|&(x, w)| w * f(m + h * x))
+        .sum::<f64>()
+        * h
 }
 
-fn adaptive(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64, whole: f64, tol: f64, depth: u32, err: &mut f64) -> f64 {
+fn adaptive(
+    f: &mut impl FnMut(f64) -> f64,
+    a: f64,
+    b: f64,
+    whole: f64,
+    tol: f64,
+    depth: u32,
+    err: &mut f64,
+) -> f64 {
     let m = 0.5 * (a + b);
     let (l, r) = (gl(f, a, m), gl(f, m, b));
     let diff = (l + r - whole).abs();
@@ -237,7 +268,8 @@ fn adaptive(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64, whole: f64, tol: f64
         *err += diff;
         return l + r;
     }
-    adaptive(f, a, m, l, 0.5 * tol, depth - 1, err) + adaptive(f, m, b, r, 0.5 * tol, depth - 1, err)
+    adaptive(f, a, m, l, 0.5 * tol, depth - 1, err)
+        + adaptive(f, m, b, r, 0.5 * tol, depth - 1, err)
 }
 
 /// Union volume of a (small) set of spheres by slicing: `int A(z) dz`. Returns the
@@ -436,12 +468,18 @@ fn icosphere(level: usize) -> &'static (Vec<Vector3<f64>>, f64) {
 pub fn hull_volume_spheres(positions: &[Vector3<f64>], radii: &[f64]) -> Estimate {
     let n = positions.len().min(radii.len());
     if n == 0 {
-        return Estimate { value: 0.0, error: 0.0 };
+        return Estimate {
+            value: 0.0,
+            error: 0.0,
+        };
     }
     let (p, r, s) = crate::geometry::normalise(&positions[..n], &radii[..n]);
     let e = hull_volume_normalised(&p, &r);
     let s3 = s * s * s;
-    Estimate { value: e.value * s3, error: e.error * s3 }
+    Estimate {
+        value: e.value * s3,
+        error: e.error * s3,
+    }
 }
 
 /// Tolerance for flat hulls, in units of the mean radius.
@@ -455,14 +493,23 @@ pub(crate) fn centre_hull(p: &[Vector3<f64>]) -> (PolytopeMeasures, Option<Vec<F
 
 fn hull_volume_normalised(p: &[Vector3<f64>], r: &[f64]) -> Estimate {
     let (m, facets) = centre_hull(p);
-    let (rlo, rhi) = r.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    let (rlo, rhi) = r.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    });
     if crate::geometry::equal_radii(r) {
-        return Estimate { value: m.parallel_volume(r[0]), error: 0.0 };
+        return Estimate {
+            value: m.parallel_volume(r[0]),
+            error: 0.0,
+        };
     }
     let lower_exact = m.parallel_volume(rlo);
     let depth = |q: &Vector3<f64>| -> f64 {
         match &facets {
-            Some(fs) => fs.iter().map(|f| f.d - f.n.dot(q)).fold(f64::INFINITY, f64::min).max(0.0),
+            Some(fs) => fs
+                .iter()
+                .map(|f| f.d - f.n.dot(q))
+                .fold(f64::INFINITY, f64::min)
+                .max(0.0),
             None => 0.0,
         }
     };
@@ -488,7 +535,10 @@ fn hull_volume_normalised(p: &[Vector3<f64>], r: &[f64]) -> Estimate {
         None => sample.extend((0..p.len()).map(|i| (i, r[i]))),
     }
     let eps = flat_eps(p);
-    let mut best = Estimate { value: lower_exact, error: f64::INFINITY };
+    let mut best = Estimate {
+        value: lower_exact,
+        error: f64::INFINITY,
+    };
     for level in 2..=4 {
         let (dirs, delta) = icosphere(level);
         let mut pts = Vec::with_capacity(sample.len() * dirs.len());
@@ -499,7 +549,10 @@ fn hull_volume_normalised(p: &[Vector3<f64>], r: &[f64]) -> Estimate {
         let e = rhi * (1.0 - delta.cos());
         let hi = ms.parallel_volume(e);
         let lo = ms.volume.max(lower_exact);
-        best = Estimate { value: 0.5 * (lo + hi), error: 0.5 * (hi - lo) };
+        best = Estimate {
+            value: 0.5 * (lo + hi),
+            error: 0.5 * (hi - lo),
+        };
         if best.error <= 1e-4 * best.value {
             break;
         }
@@ -513,7 +566,11 @@ mod tests {
 
     #[test]
     fn slicing_agrees_with_lens_formula_without_triples() {
-        let p = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.3, 0.4, -0.2), Vector3::new(2.9, 0.1, 0.5)];
+        let p = [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.3, 0.4, -0.2),
+            Vector3::new(2.9, 0.1, 0.5),
+        ];
         let r = [1.0, 0.8, 1.1];
         let exact: f64 = r.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum::<f64>()
             - lens_volume(r[0], r[1], (p[0] - p[1]).norm())
@@ -529,11 +586,32 @@ mod tests {
         let c = |x: f64, y: f64| Vector3::new(x, y, 0.0);
         // Equilateral triangle of side s: common point iff circumradius s / sqrt(3) <= r.
         let s = 1.7;
-        assert!(triple_intersects(c(0.0, 0.0), 1.0, c(s, 0.0), 1.0, c(s / 2.0, s * 0.75f64.sqrt()), 1.0));
+        assert!(triple_intersects(
+            c(0.0, 0.0),
+            1.0,
+            c(s, 0.0),
+            1.0,
+            c(s / 2.0, s * 0.75f64.sqrt()),
+            1.0
+        ));
         let s = 1.76;
-        assert!(!triple_intersects(c(0.0, 0.0), 1.0, c(s, 0.0), 1.0, c(s / 2.0, s * 0.75f64.sqrt()), 1.0));
+        assert!(!triple_intersects(
+            c(0.0, 0.0),
+            1.0,
+            c(s, 0.0),
+            1.0,
+            c(s / 2.0, s * 0.75f64.sqrt()),
+            1.0
+        ));
         // Third sphere centre inside the lens.
-        assert!(triple_intersects(c(0.0, 0.0), 1.0, c(1.0, 0.0), 1.0, c(0.5, 3.0), 2.9));
+        assert!(triple_intersects(
+            c(0.0, 0.0),
+            1.0,
+            c(1.0, 0.0),
+            1.0,
+            c(0.5, 3.0),
+            2.9
+        ));
     }
 
     #[test]

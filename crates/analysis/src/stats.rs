@@ -42,12 +42,26 @@ pub fn summarize(values: &[f64]) -> Summary {
     }
     let mean = v.iter().sum::<f64>() / n as f64;
     if n < 2 {
-        return Summary { n, mean, sd: f64::NAN, ci95_half_width: f64::NAN, ci95_low: f64::NAN, ci95_high: f64::NAN };
+        return Summary {
+            n,
+            mean,
+            sd: f64::NAN,
+            ci95_half_width: f64::NAN,
+            ci95_low: f64::NAN,
+            ci95_high: f64::NAN,
+        };
     }
     let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64;
     let sd = var.sqrt();
     let h = student_t_quantile(0.975, (n - 1) as f64) * sd / (n as f64).sqrt();
-    Summary { n, mean, sd, ci95_half_width: h, ci95_low: mean - h, ci95_high: mean + h }
+    Summary {
+        n,
+        mean,
+        sd,
+        ci95_half_width: h,
+        ci95_low: mean - h,
+        ci95_high: mean + h,
+    }
 }
 
 /// Per-time-point summaries of a set of time series (`runs[k][t]`): entry `t` summarises
@@ -139,7 +153,8 @@ fn reg_inc_beta(a: f64, b: f64, x: f64) -> f64 {
     if x >= 1.0 {
         return 1.0;
     }
-    let front = (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
+    let front =
+        (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
     if x < (a + 1.0) / (a + b + 2.0) {
         front * beta_cf(a, b, x) / a
     } else {

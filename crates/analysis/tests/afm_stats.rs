@@ -21,8 +21,14 @@ fn afm_step_response_is_exact_at_every_sample() {
 fn afm_filter_series_with_nonuniform_steps() {
     let w0 = 1.0e6;
     // Step from 0 to 2 held from t = 1e-6 on; the first sample is the settled baseline.
-    let times: Vec<f64> = (0..300).map(|k| 1e-6 + 1e-8 * (k as f64).powf(1.3)).collect();
-    let force: Vec<f64> = times.iter().enumerate().map(|(k, _)| if k == 0 { 0.0 } else { 2.0 }).collect();
+    let times: Vec<f64> = (0..300)
+        .map(|k| 1e-6 + 1e-8 * (k as f64).powf(1.3))
+        .collect();
+    let force: Vec<f64> = times
+        .iter()
+        .enumerate()
+        .map(|(k, _)| if k == 0 { 0.0 } else { 2.0 })
+        .collect();
     let g = afm_filter(&times, &force, w0);
     assert_eq!(g[0], 0.0);
     assert_eq!(g[1], 0.0); // force[0] = 0 held over [t0, t1)

@@ -12,7 +12,9 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 
 fn chain(n: usize, r: f64, dir: Vector3<f64>) -> Vec<Vector3<f64>> {
     let d = dir.normalize();
-    (0..n).map(|i| d * (2.0 * r * i as f64) + Vector3::new(0.3, -1.2, 2.5) * r).collect()
+    (0..n)
+        .map(|i| d * (2.0 * r * i as f64) + Vector3::new(0.3, -1.2, 2.5) * r)
+        .collect()
 }
 
 #[test]
@@ -22,7 +24,11 @@ fn one_sphere_has_no_neighbours_and_unit_convexities() {
     assert_eq!(coordination_number(&p, &r, 0.01), 0.0);
     let c3 = convexity_3d(&p, &r).unwrap();
     assert!(close(c3.value, 1.0, 1e-14), "{c3:?}");
-    assert!(close(c3.union_volume.value, 4.0 / 3.0 * PI * r[0].powi(3), 1e-14));
+    assert!(close(
+        c3.union_volume.value,
+        4.0 / 3.0 * PI * r[0].powi(3),
+        1e-14
+    ));
     let c2 = convexity_2d(&p, &r).unwrap();
     for v in [c2.xy.value, c2.xz.value, c2.yz.value, c2.mean] {
         assert!(close(v, 1.0, 1e-14));
@@ -38,10 +44,17 @@ fn straight_chain_coordination_and_capsule_convexity() {
             let p = chain(n, r, dir);
             let radii = vec![r; n];
             let c = coordination_number(&p, &radii, 0.01);
-            assert!(close(c, 2.0 * (n as f64 - 1.0) / n as f64, 1e-14), "n={n} c={c}");
+            assert!(
+                close(c, 2.0 * (n as f64 - 1.0) / n as f64, 1e-14),
+                "n={n} c={c}"
+            );
             let c3 = convexity_3d(&p, &radii).unwrap();
             let expect = n as f64 * (4.0 / 3.0) / (2.0 * (n as f64 - 1.0) + 4.0 / 3.0);
-            assert!(close(c3.value, expect, 1e-12), "n={n}: {} vs {expect}", c3.value);
+            assert!(
+                close(c3.value, expect, 1e-12),
+                "n={n}: {} vs {expect}",
+                c3.value
+            );
             assert_eq!(c3.union_volume.triple_overlaps, 0);
             assert_eq!(c3.error, 0.0);
         }
@@ -76,7 +89,11 @@ fn block_2x2x2_has_coordination_3() {
     // Hull of the spheres: cube of side 2 grown by 1: 8 + 6*4 + 3*pi*2 + 4/3 pi.
     let hull = 8.0 + 24.0 + 6.0 * PI + 4.0 / 3.0 * PI;
     let c3 = convexity_3d(&p, &r).unwrap();
-    assert!(close(c3.hull_volume.value, hull, 1e-12), "{:?}", c3.hull_volume);
+    assert!(
+        close(c3.hull_volume.value, hull, 1e-12),
+        "{:?}",
+        c3.hull_volume
+    );
     assert!(close(c3.value, 8.0 * 4.0 / 3.0 * PI / hull, 1e-12));
     // Each projection: a 2x2 square of touching discs, hull 4 + 8 + pi.
     let c2 = convexity_2d(&p, &r).unwrap();
@@ -85,7 +102,12 @@ fn block_2x2x2_has_coordination_3() {
 
 #[test]
 fn two_overlapping_spheres_lens() {
-    for (r1, r2, d) in [(1.0, 1.0, 1.5), (1.0, 1.0, 0.3), (1.0, 0.6, 1.1), (2.0, 0.5, 1.6)] {
+    for (r1, r2, d) in [
+        (1.0, 1.0, 1.5),
+        (1.0, 1.0, 0.3),
+        (1.0, 0.6, 1.1),
+        (2.0, 0.5, 1.6),
+    ] {
         let p = [Vector3::zeros(), Vector3::new(d, 0.0, 0.0)];
         let u = union_volume(&p, &[r1, r2]);
         // Lens by direct integration of the two caps: h_i = cap heights.
@@ -99,10 +121,17 @@ fn two_overlapping_spheres_lens() {
         assert_eq!(u.triple_overlaps, 0);
     }
     // Contained sphere.
-    let u = union_volume(&[Vector3::zeros(), Vector3::new(0.2, 0.0, 0.0)], &[1.0, 0.5]);
+    let u = union_volume(
+        &[Vector3::zeros(), Vector3::new(0.2, 0.0, 0.0)],
+        &[1.0, 0.5],
+    );
     assert!(close(u.value, 4.0 / 3.0 * PI, 1e-14));
     // Equal radii closed form pi (4r + d)(2r - d)^2 / 12.
-    assert!(close(lens_volume(1.0, 1.0, 1.2), PI * 5.2 * 0.8 * 0.8 / 12.0, 1e-14));
+    assert!(close(
+        lens_volume(1.0, 1.0, 1.2),
+        PI * 5.2 * 0.8 * 0.8 / 12.0,
+        1e-14
+    ));
 }
 
 #[test]
@@ -130,7 +159,10 @@ fn degenerate_hulls_are_exact() {
 
 #[test]
 fn authors_n150_reference_values() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/aggregates/authors_n150.txt");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/reference/aggregates/authors_n150.txt"
+    );
     let Ok(a) = read_aggregate(std::path::Path::new(path), &ReadOptions::default()) else {
         eprintln!("skipping: {path} not present");
         return;
@@ -143,7 +175,11 @@ fn authors_n150_reference_values() {
     assert!((kf - 1.401).abs() < 0.0005, "kf = {kf}");
     // 150 pairs within 1 % of a diameter of touching.
     assert_eq!(neighbour_pairs(&a.positions, &a.radii, 0.01).len(), 150);
-    assert!(close(coordination_number(&a.positions, &a.radii, 0.01), 2.0, 1e-14));
+    assert!(close(
+        coordination_number(&a.positions, &a.radii, 0.01),
+        2.0,
+        1e-14
+    ));
     let m = analyze(&a.positions, &a.radii, &AnalysisOptions::default()).unwrap();
     eprintln!("{m:#?}");
     let df = m.fractal_dimension.unwrap();
@@ -154,14 +190,22 @@ fn authors_n150_reference_values() {
 #[test]
 fn authors_fractal_dimension_near_1_8() {
     for f in ["authors_n50", "authors_n150", "authors_n300"] {
-        let path = format!("{}/../../../shared/reference/aggregates/{f}.txt", env!("CARGO_MANIFEST_DIR"));
+        let path = format!(
+            "{}/../../../shared/reference/aggregates/{f}.txt",
+            env!("CARGO_MANIFEST_DIR")
+        );
         let Ok(a) = read_aggregate(std::path::Path::new(&path), &ReadOptions::default()) else {
             eprintln!("skipping: {path} not present");
             continue;
         };
         let df = fractal_dimension(&a.positions, &a.radii).unwrap();
         assert!((df.value - 1.8).abs() < 0.12, "{f}: {df:?}");
-        let kf = fractal_prefactor(a.positions.len(), radius_of_gyration(&a.positions, &a.radii), 14e-9, 1.8);
+        let kf = fractal_prefactor(
+            a.positions.len(),
+            radius_of_gyration(&a.positions, &a.radii),
+            14e-9,
+            1.8,
+        );
         assert!((kf - 1.4).abs() < 0.1, "{f}: kf = {kf}");
     }
 }

@@ -10,21 +10,35 @@ fn opts() -> ReadOptions {
 
 #[test]
 fn csv_round_trip_in_metres() {
-    let p = vec![Vector3::new(1e-8, -2.5e-8, 3.0e-9), Vector3::new(2.8e-8, 0.0, 1e-9)];
+    let p = vec![
+        Vector3::new(1e-8, -2.5e-8, 3.0e-9),
+        Vector3::new(2.8e-8, 0.0, 1e-9),
+    ];
     let r = vec![14e-9, 14e-9];
     let a = parse_aggregate(&write_csv(&p, &r), "agg.csv", &opts()).unwrap();
     assert_eq!((a.positions.clone(), a.radii.clone()), (p, r));
     assert_eq!(a.detected.format, Format::Csv);
     assert!(a.detected.header);
-    assert_eq!((a.detected.scale, a.detected.scale_detected), (Scale::Metres, true));
+    assert_eq!(
+        (a.detected.scale, a.detected.scale_detected),
+        (Scale::Metres, true)
+    );
 }
 
 #[test]
 fn vtk_round_trip() {
-    let p = vec![Vector3::new(1e-8, -2.5e-8, 3.0e-9), Vector3::new(2.8e-8, 0.0, 1e-9), Vector3::new(0.0, 1e-8, 0.0)];
+    let p = vec![
+        Vector3::new(1e-8, -2.5e-8, 3.0e-9),
+        Vector3::new(2.8e-8, 0.0, 1e-9),
+        Vector3::new(0.0, 1e-8, 0.0),
+    ];
     let r = vec![14e-9, 13e-9, 15e-9];
     let v = [1.0, 2.0, 3.0];
-    let extra = [PointArray { name: "id", components: 1, values: &v }];
+    let extra = [PointArray {
+        name: "id",
+        components: 1,
+        values: &v,
+    }];
     let a = parse_aggregate(&write_vtk(&p, &r, &extra, "test"), "agg.vtk", &opts()).unwrap();
     assert_eq!((a.positions, a.radii), (p, r));
     assert_eq!(a.detected.format, Format::Vtk);
@@ -35,8 +49,14 @@ fn whitespace_rxyz_in_radius_units_is_detected() {
     let text = "  1.     5.381048    18.483654     5.143242\n  1.     5.949202    16.941475     6.282927\n";
     let a = parse_aggregate(text, "authors.txt", &opts()).unwrap();
     let d = a.detected;
-    assert_eq!((d.format, d.columns, d.columns_detected), (Format::Whitespace, Columns::Rxyz, true));
-    assert_eq!((d.scale, d.scale_detected, d.factor), (Scale::Radius, true, 14e-9));
+    assert_eq!(
+        (d.format, d.columns, d.columns_detected),
+        (Format::Whitespace, Columns::Rxyz, true)
+    );
+    assert_eq!(
+        (d.scale, d.scale_detected, d.factor),
+        (Scale::Radius, true, 14e-9)
+    );
     assert!((a.positions[0] - Vector3::new(5.381048, 18.483654, 5.143242) * 14e-9).norm() < 1e-20);
     assert_eq!(a.radii, vec![14e-9, 14e-9]);
     assert!(d.to_string().contains("r x y z (detected)"), "{d}");
@@ -54,17 +74,39 @@ fn ambiguous_files_need_flags() {
     let text = "1 2 3 1\n1 2 4 1\n";
     let e = parse_aggregate(text, "t.txt", &opts()).unwrap_err();
     assert!(matches!(e.kind, ReadErrorKind::Ambiguous(_)), "{e}");
-    let a = parse_aggregate(text, "t.txt", &ReadOptions { columns: Columns::Rxyz, ..opts() }).unwrap();
+    let a = parse_aggregate(
+        text,
+        "t.txt",
+        &ReadOptions {
+            columns: Columns::Rxyz,
+            ..opts()
+        },
+    )
+    .unwrap();
     assert_eq!(a.positions[1], Vector3::new(2.0, 4.0, 1.0) * 14e-9);
     // Unit: a radius of 1 mm is neither.
     let e = parse_aggregate("x,y,z,r\n0,0,0,0.001\n", "t.csv", &opts()).unwrap_err();
     assert!(matches!(e.kind, ReadErrorKind::Ambiguous(_)), "{e}");
-    let a =
-        parse_aggregate("x,y,z,r\n0,0,0,0.001\n", "t.csv", &ReadOptions { scale: Scale::Metres, ..opts() }).unwrap();
+    let a = parse_aggregate(
+        "x,y,z,r\n0,0,0,0.001\n",
+        "t.csv",
+        &ReadOptions {
+            scale: Scale::Metres,
+            ..opts()
+        },
+    )
+    .unwrap();
     assert_eq!(a.radii, vec![0.001]);
-    let a =
-        parse_aggregate("0 0 0 2\n", "t.txt", &ReadOptions { scale: Scale::Radius, primary_radius: 1e-8, ..opts() })
-            .unwrap();
+    let a = parse_aggregate(
+        "0 0 0 2\n",
+        "t.txt",
+        &ReadOptions {
+            scale: Scale::Radius,
+            primary_radius: 1e-8,
+            ..opts()
+        },
+    )
+    .unwrap();
     assert_eq!(a.radii, vec![2e-8]);
 }
 
@@ -83,15 +125,27 @@ fn error(text: &str) -> ReadError {
 fn malformed_inputs_give_file_line_and_column() {
     let e = error("x,y,z,r\n1e-8,2e-8,3e-8,1.4e-8\n1e-8,2e-8,3e-8\n");
     assert_eq!((e.line, e.column), (3, 4));
-    assert!(matches!(e.kind, ReadErrorKind::MissingColumn { found: 3 }), "{e}");
-    assert!(e.to_string().starts_with("bad.txt:3:4: missing column"), "{e}");
+    assert!(
+        matches!(e.kind, ReadErrorKind::MissingColumn { found: 3 }),
+        "{e}"
+    );
+    assert!(
+        e.to_string().starts_with("bad.txt:3:4: missing column"),
+        "{e}"
+    );
     let e = error("1 5.3 18.4 5.1\n1 5.9 abc 6.2\n");
-    assert_eq!((e.line, e.column, e.kind.clone()), (2, 3, ReadErrorKind::NotANumber("abc".into())));
+    assert_eq!(
+        (e.line, e.column, e.kind.clone()),
+        (2, 3, ReadErrorKind::NotANumber("abc".into()))
+    );
     let e = error("1 5.3 18.4 5.1\n1 5.9 NaN 6.2\n");
     assert_eq!((e.line, e.column), (2, 3));
     assert!(matches!(e.kind, ReadErrorKind::NonFinite(_)));
     let e = error("x,y,z,r\n0,0,0,1.4e-8\n0,0,3e-8,-1.4e-8\n");
-    assert_eq!((e.line, e.column, e.kind.clone()), (3, 4, ReadErrorKind::NonPositiveRadius(-1.4e-8)));
+    assert_eq!(
+        (e.line, e.column, e.kind.clone()),
+        (3, 4, ReadErrorKind::NonPositiveRadius(-1.4e-8))
+    );
     let e = error("");
     assert_eq!(e.kind, ReadErrorKind::Empty);
     let e = error("# only a comment\n\n");
@@ -105,8 +159,12 @@ fn malformed_inputs_give_file_line_and_column() {
     // VTK: a bad radius value.
     let vtk = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 2 double\n0 0 0\n1e-8 0 0\nPOINT_DATA 2\nSCALARS radius double 1\nLOOKUP_TABLE default\n1.4e-8\nfoo\n";
     let e = error(vtk);
-    assert_eq!((e.line, e.column, e.kind.clone()), (12, 1, ReadErrorKind::NotANumber("foo".into())));
-    let e = error("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 2 double\n0 0 0\n");
+    assert_eq!(
+        (e.line, e.column, e.kind.clone()),
+        (12, 1, ReadErrorKind::NotANumber("foo".into()))
+    );
+    let e =
+        error("# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 2 double\n0 0 0\n");
     assert!(matches!(e.kind, ReadErrorKind::Format(_)), "{e}");
 }
 
@@ -114,5 +172,9 @@ fn malformed_inputs_give_file_line_and_column() {
 fn missing_file_is_an_io_error() {
     let e = read_aggregate(std::path::Path::new("/nonexistent/agg.csv"), &opts()).unwrap_err();
     assert!(matches!(e.kind, ReadErrorKind::Io(_)));
-    assert!(e.to_string().starts_with("/nonexistent/agg.csv:0:0: cannot read"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/agg.csv:0:0: cannot read"),
+        "{e}"
+    );
 }

@@ -16,7 +16,11 @@ fn aggregate(seed: u64, n: usize, dmin: f64, rlo: f64, rhi: f64) -> (Vec<Vector3
     while p.len() < n {
         let j = rng.random_range(0..p.len());
         let u = loop {
-            let v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let v = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
             if v.norm() > 0.1 && v.norm() <= 1.0 {
                 break v.normalize();
             }
@@ -39,8 +43,15 @@ fn mc_volume(p: &[Vector3<f64>], r: &[f64], samples: usize, seed: u64) -> (f64, 
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut hits = 0usize;
     for _ in 0..samples {
-        let x = Vector3::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y), rng.random_range(lo.z..hi.z));
-        if p.iter().zip(r).any(|(q, &ri)| (x - q).norm_squared() < ri * ri) {
+        let x = Vector3::new(
+            rng.random_range(lo.x..hi.x),
+            rng.random_range(lo.y..hi.y),
+            rng.random_range(lo.z..hi.z),
+        );
+        if p.iter()
+            .zip(r)
+            .any(|(q, &ri)| (x - q).norm_squared() < ri * ri)
+        {
             hits += 1;
         }
     }
@@ -60,7 +71,10 @@ fn mc_area(c: &[Vector2<f64>], r: &[f64], samples: usize, seed: u64) -> (f64, f6
     let mut hits = 0usize;
     for _ in 0..samples {
         let x = Vector2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y));
-        if c.iter().zip(r).any(|(q, &ri)| (x - q).norm_squared() < ri * ri) {
+        if c.iter()
+            .zip(r)
+            .any(|(q, &ri)| (x - q).norm_squared() < ri * ri)
+        {
             hits += 1;
         }
     }
@@ -76,7 +90,10 @@ fn union_volume_matches_monte_carlo_pairs_only() {
         let (p, r) = aggregate(seed, 30, 0.9, 1.0, 1.0);
         let u = union_volume(&p, &r);
         let (mc, sigma) = mc_volume(&p, &r, 400_000, 100 + seed);
-        assert!((u.value - mc).abs() < 4.0 * sigma, "seed {seed}: {u:?} vs {mc} ± {sigma}");
+        assert!(
+            (u.value - mc).abs() < 4.0 * sigma,
+            "seed {seed}: {u:?} vs {mc} ± {sigma}"
+        );
     }
 }
 
@@ -86,10 +103,16 @@ fn union_volume_matches_monte_carlo_with_triple_overlaps() {
     for seed in 0..3 {
         let (p, r) = aggregate(10 + seed, 25, 0.45, 0.6, 1.3);
         let u = union_volume(&p, &r);
-        assert!(u.triple_overlaps > 0, "seed {seed}: expected triple overlaps");
+        assert!(
+            u.triple_overlaps > 0,
+            "seed {seed}: expected triple overlaps"
+        );
         assert!(u.error < 1e-8 * u.value, "{u:?}");
         let (mc, sigma) = mc_volume(&p, &r, 400_000, 200 + seed);
-        assert!((u.value - mc).abs() < 4.0 * sigma, "seed {seed}: {u:?} vs {mc} ± {sigma}");
+        assert!(
+            (u.value - mc).abs() < 4.0 * sigma,
+            "seed {seed}: {u:?} vs {mc} ± {sigma}"
+        );
     }
 }
 
@@ -100,7 +123,10 @@ fn projected_area_matches_monte_carlo() {
         let c: Vec<Vector2<f64>> = p.iter().map(|q| q.xy()).collect();
         let a = union_area_discs(&c, &r);
         let (mc, sigma) = mc_area(&c, &r, 400_000, 300 + seed);
-        assert!((a - mc).abs() < 4.0 * sigma, "seed {seed}: {a} vs {mc} ± {sigma}");
+        assert!(
+            (a - mc).abs() < 4.0 * sigma,
+            "seed {seed}: {a} vs {mc} ± {sigma}"
+        );
     }
 }
 
@@ -123,11 +149,22 @@ fn steiner_hull_volume_matches_fine_sampled_hull() {
         let (p, r) = aggregate(30 + seed, 40, 1.0, 1.0, 1.0);
         let exact = hull_volume_spheres(&p, &r);
         assert_eq!(exact.error, 0.0);
-        let pts: Vec<_> = p.iter().flat_map(|c| dirs.iter().map(move |d| c + d)).collect();
+        let pts: Vec<_> = p
+            .iter()
+            .flat_map(|c| dirs.iter().map(move |d| c + d))
+            .collect();
         let sampled = convex_hull_measures(&pts).volume;
         // Inscribed: below the exact value, and within the sampling error (~1e-3).
-        assert!(sampled <= exact.value * (1.0 + 1e-12), "{sampled} > {}", exact.value);
-        assert!((exact.value - sampled) / exact.value < 2e-3, "{sampled} vs {}", exact.value);
+        assert!(
+            sampled <= exact.value * (1.0 + 1e-12),
+            "{sampled} > {}",
+            exact.value
+        );
+        assert!(
+            (exact.value - sampled) / exact.value < 2e-3,
+            "{sampled} vs {}",
+            exact.value
+        );
     }
 }
 
@@ -138,11 +175,18 @@ fn unequal_radii_hull_volume_within_its_stated_error() {
         let (p, r) = aggregate(40 + seed, 20, 0.9, 0.6, 1.4);
         let est = hull_volume_spheres(&p, &r);
         assert!(est.error > 0.0 && est.error < 1e-3 * est.value, "{est:?}");
-        let pts: Vec<_> = p.iter().zip(&r).flat_map(|(c, &ri)| dirs.iter().map(move |d| c + d * ri)).collect();
+        let pts: Vec<_> = p
+            .iter()
+            .zip(&r)
+            .flat_map(|(c, &ri)| dirs.iter().map(move |d| c + d * ri))
+            .collect();
         let fine = convex_hull_measures(&pts).volume;
         // The fine inscribed hull is a lower bound converging to the truth (gap ~ 2e-4 here).
         assert!(fine <= est.value + est.error, "{fine} vs {est:?}");
-        assert!(fine >= est.value - est.error - 3e-4 * est.value, "{fine} vs {est:?}");
+        assert!(
+            fine >= est.value - est.error - 3e-4 * est.value,
+            "{fine} vs {est:?}"
+        );
     }
 }
 
@@ -170,6 +214,9 @@ fn unequal_radii_hull_area_within_its_stated_error() {
         assert_eq!(hm.dim, 2);
         let fine = hm.area / 2.0;
         assert!(fine <= est.value + est.error, "{est:?} vs {fine}");
-        assert!(fine >= est.value - est.error - 1e-6 * fine, "{est:?} vs {fine}");
+        assert!(
+            fine >= est.value - est.error - 1e-6 * fine,
+            "{est:?} vs {fine}"
+        );
     }
 }

@@ -12,7 +12,11 @@ fn aggregate() -> impl Strategy<Value = (Vec<Vector3<f64>>, Vec<f64>)> {
         let mut p = vec![Vector3::zeros()];
         while p.len() < n {
             let j = rng.random_range(0..p.len());
-            let u = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let u = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
             if u.norm() < 0.1 {
                 continue;
             }

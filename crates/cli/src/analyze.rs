@@ -87,25 +87,38 @@ struct Config {
 
 fn resolve(a: Args) -> Result<Config, CliError> {
     if !(a.radius.is_finite() && a.radius > 0.0) {
-        return Err(CliError::usage(format!("--radius must be a positive length in metres, got {}", a.radius)));
+        return Err(CliError::usage(format!(
+            "--radius must be a positive length in metres, got {}",
+            a.radius
+        )));
     }
     if !(a.gap.is_finite() && a.gap >= 0.0) {
-        return Err(CliError::usage(format!("--gap must be a non-negative fraction, got {}", a.gap)));
+        return Err(CliError::usage(format!(
+            "--gap must be a non-negative fraction, got {}",
+            a.gap
+        )));
     }
     if !(a.df.is_finite() && a.df > 0.0) {
-        return Err(CliError::usage(format!("--df must be positive, got {}", a.df)));
+        return Err(CliError::usage(format!(
+            "--df must be positive, got {}",
+            a.df
+        )));
     }
     let mut files = Vec::new();
     for p in &a.inputs {
         if p.is_dir() {
-            let entries = std::fs::read_dir(p)
-                .map_err(|e| CliError::usage(format!("{}: cannot read directory: {e}", p.display())))?;
+            let entries = std::fs::read_dir(p).map_err(|e| {
+                CliError::usage(format!("{}: cannot read directory: {e}", p.display()))
+            })?;
             let mut found: Vec<PathBuf> = entries
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| f.is_file() && is_aggregate_file(f))
                 .collect();
             if found.is_empty() {
-                return Err(CliError::usage(format!("{}: no .csv, .txt, .dat, .xyz or .vtk files", p.display())));
+                return Err(CliError::usage(format!(
+                    "{}: no .csv, .txt, .dat, .xyz or .vtk files",
+                    p.display()
+                )));
             }
             found.sort();
             files.extend(found);
@@ -126,14 +139,28 @@ fn resolve(a: Args) -> Result<Config, CliError> {
     Ok(Config {
         files,
         json: a.json,
-        read: ReadOptions { columns, scale, primary_radius: a.radius },
-        analysis: AnalysisOptions { gap_fraction: a.gap, fractal_dimension: a.df, primary_radius: None },
+        read: ReadOptions {
+            columns,
+            scale,
+            primary_radius: a.radius,
+        },
+        analysis: AnalysisOptions {
+            gap_fraction: a.gap,
+            fractal_dimension: a.df,
+            primary_radius: None,
+        },
     })
 }
 
 fn is_aggregate_file(p: &Path) -> bool {
-    let hidden = p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.'));
-    let ext = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let hidden = p
+        .file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with('.'));
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     !hidden && matches!(ext.as_deref(), Some("csv" | "txt" | "dat" | "xyz" | "vtk"))
 }
 
@@ -195,7 +222,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         results.push((f.display().to_string(), a.detected.to_string(), m));
     }
     let ensemble: Vec<Summary> = (0..KEYS.len())
-        .map(|k| summarize(&results.iter().filter_map(|(_, _, m)| values(m)[k]).collect::<Vec<_>>()))
+        .map(|k| {
+            summarize(
+                &results
+                    .iter()
+                    .filter_map(|(_, _, m)| values(m)[k])
+                    .collect::<Vec<_>>(),
+            )
+        })
         .collect();
     if cfg.json {
         for (path, det, _) in &results {
@@ -204,15 +238,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let out = if results.len() == 1 {
             metrics_json(&results[0].2)
         } else {
-            let files: Vec<Value> =
-                results.iter().map(|(p, _, m)| json!({"path": p, "metrics": metrics_json(m)})).collect();
+            let files: Vec<Value> = results
+                .iter()
+                .map(|(p, _, m)| json!({"path": p, "metrics": metrics_json(m)}))
+                .collect();
             let mut e = Map::new();
             for (k, s) in KEYS.iter().zip(&ensemble) {
                 e.insert((*k).to_string(), summary_json(s));
             }
             json!({"files": files, "ensemble": Value::Object(e)})
         };
-        println!("{}", serde_json::to_string_pretty(&out).map_err(|e| CliError::runtime(e.to_string()))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out).map_err(|e| CliError::runtime(e.to_string()))?
+        );
         return Ok(());
     }
     print!("{}", table(&results, &ensemble, &cfg));
@@ -246,14 +285,26 @@ fn table(results: &[(String, String, Morphology)], ensemble: &[Summary], cfg: &C
         "gap {} of a diameter, k_f at Df = {}, Df from the pair-correlation slope (± standard error)\n",
         cfg.analysis.gap_fraction, cfg.analysis.fractal_dimension
     );
-    let head = ["file", "N", "Rg/nm", "c", "conv3D", "conv2D", "xy", "xz", "yz", "kf", "Df"];
+    let head = [
+        "file", "N", "Rg/nm", "c", "conv3D", "conv2D", "xy", "xz", "yz", "kf", "Df",
+    ];
     let mut rows: Vec<Vec<String>> = vec![head.iter().map(|h| h.to_string()).collect()];
     for (path, _, m) in results {
         let v = values(m);
-        let name =
-            Path::new(path).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| path.clone());
-        let mut row = vec![name, m.n.to_string(), format!("{:.3}", m.radius_of_gyration * 1e9)];
-        row.extend(v[2..9].iter().map(|x| format!("{:.4}", x.unwrap_or(f64::NAN))));
+        let name = Path::new(path)
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| path.clone());
+        let mut row = vec![
+            name,
+            m.n.to_string(),
+            format!("{:.3}", m.radius_of_gyration * 1e9),
+        ];
+        row.extend(
+            v[2..9]
+                .iter()
+                .map(|x| format!("{:.4}", x.unwrap_or(f64::NAN))),
+        );
         row.push(match m.fractal_dimension {
             Some(d) => format!("{:.3} ± {:.3}", d.value, d.std_error),
             None => "-".into(),
@@ -283,17 +334,28 @@ fn table(results: &[(String, String, Morphology)], ensemble: &[Summary], cfg: &C
             rows.push(row);
         }
     }
-    let widths: Vec<usize> =
-        (0..head.len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
+    let widths: Vec<usize> = (0..head.len())
+        .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
+        .collect();
     for (i, r) in rows.iter().enumerate() {
         let line: Vec<String> = r
             .iter()
             .enumerate()
-            .map(|(c, x)| if c == 0 { format!("{x:<w$}", w = widths[c]) } else { format!("{x:>w$}", w = widths[c]) })
+            .map(|(c, x)| {
+                if c == 0 {
+                    format!("{x:<w$}", w = widths[c])
+                } else {
+                    format!("{x:>w$}", w = widths[c])
+                }
+            })
             .collect();
         let _ = writeln!(s, "{}", line.join("  ").trim_end());
         if i == 0 || (results.len() > 1 && i == results.len()) {
-            let _ = writeln!(s, "{}", "-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
+            let _ = writeln!(
+                s,
+                "{}",
+                "-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1))
+            );
         }
     }
     s

@@ -124,17 +124,24 @@ impl Args {
 fn resolve(args: &Args) -> Result<Config, CliError> {
     let mut cfg = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
             config::parse_toml(&text, path).map_err(CliError::usage)?
         }
         None => Config::default(),
     };
     cfg.apply(&args.overrides());
-    cfg.resolve().map_err(|e| CliError::usage(format!("invalid configuration: {e}")))
+    cfg.resolve()
+        .map_err(|e| CliError::usage(format!("invalid configuration: {e}")))
 }
 
 /// Files that mark a directory as holding a run.
-const RUN_MARKERS: &[&str] = &["summary.json", "timeseries.csv", "checkpoint.bin", "config.toml"];
+const RUN_MARKERS: &[&str] = &[
+    "summary.json",
+    "timeseries.csv",
+    "checkpoint.bin",
+    "config.toml",
+];
 
 /// The output directory: `--out` (refused when it already holds a run), or
 /// a new `runs/restructure-...-NNN` that never overwrites anything.
@@ -150,28 +157,47 @@ fn out_dir(args: &Args, cfg: &Config) -> Result<PathBuf, CliError> {
         return Ok(dir.clone());
     }
     let runs = Path::new("runs");
-    std::fs::create_dir_all(runs).map_err(|e| CliError::usage(format!("cannot create runs/: {e}")))?;
+    std::fs::create_dir_all(runs)
+        .map_err(|e| CliError::usage(format!("cannot create runs/: {e}")))?;
     let what = match &cfg.aggregate.file {
-        Some(f) => f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "file".into()),
+        Some(f) => f
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "file".into()),
         None => format!("n{}-seed{}", cfg.aggregate.n, cfg.restructuring.seed),
     };
     for k in 1..100_000u32 {
-        let dir = runs.join(format!("restructure-{what}-necking{}-{k:03}", cfg.restructuring.necking));
+        let dir = runs.join(format!(
+            "restructure-{what}-necking{}-{k:03}",
+            cfg.restructuring.necking
+        ));
         match std::fs::create_dir(&dir) {
             Ok(()) => return Ok(dir),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(CliError::usage(format!("cannot create {}: {e}", dir.display()))),
+            Err(e) => {
+                return Err(CliError::usage(format!(
+                    "cannot create {}: {e}",
+                    dir.display()
+                )))
+            }
         }
     }
-    Err(CliError::usage("runs/ holds too many restructure runs of this kind; pass --out DIR"))
+    Err(CliError::usage(
+        "runs/ holds too many restructure runs of this kind; pass --out DIR",
+    ))
 }
 
 /// Run `soot restructure`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let opts = run::RunOptions { force: args.force, max_steps: args.max_steps, progress: !args.quiet };
+    let opts = run::RunOptions {
+        force: args.force,
+        max_steps: args.max_steps,
+        progress: !args.quiet,
+    };
     if let Some(dir) = &args.resume {
         let path = dir.join(checkpoint::FILE);
-        let bytes = std::fs::read(&path).map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+        let bytes = std::fs::read(&path)
+            .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
         let ck = checkpoint::decode(&bytes, &path).map_err(CliError::usage)?;
         if args.print_config {
             print!("{}", ck.config_toml);

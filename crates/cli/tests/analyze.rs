@@ -4,11 +4,18 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn soot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_soot")).args(args).output().expect("run soot")
+    Command::new(env!("CARGO_BIN_EXE_soot"))
+        .args(args)
+        .output()
+        .expect("run soot")
 }
 
 fn json(out: &Output) -> serde_json::Value {
-    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("valid JSON")
 }
 
@@ -59,14 +66,20 @@ fn json_for_one_csv_has_exactly_the_keys_and_exact_chain_values() {
 
 #[test]
 fn authors_file_is_detected_as_rxyz_in_radius_units() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/aggregates/authors_n150.txt");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/reference/aggregates/authors_n150.txt"
+    );
     if !Path::new(path).exists() {
         eprintln!("skipping: {path} not present");
         return;
     }
     let out = soot(&["analyze", "--json", path]);
     let note = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(note.contains("r x y z (detected)") && note.contains("radius units"), "{note}");
+    assert!(
+        note.contains("r x y z (detected)") && note.contains("radius units"),
+        "{note}"
+    );
     let v = json(&out);
     assert!((v["radius_of_gyration"].as_f64().unwrap() / 14e-9 - 13.41).abs() < 0.005);
     assert!((v["fractal_prefactor"].as_f64().unwrap() - 1.401).abs() < 0.0005);
@@ -75,7 +88,10 @@ fn authors_file_is_detected_as_rxyz_in_radius_units() {
     let t = soot(&["analyze", path]);
     assert!(t.status.success());
     let s = String::from_utf8_lossy(&t.stdout);
-    assert!(s.contains("r x y z (detected)") && s.contains("authors_n150.txt"), "{s}");
+    assert!(
+        s.contains("r x y z (detected)") && s.contains("authors_n150.txt"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -90,7 +106,10 @@ fn several_files_and_directories_give_ensemble_statistics() {
     assert_eq!(files.len(), 3);
     assert!(files[0]["path"].as_str().unwrap().ends_with("chain4.csv"));
     assert_eq!(files[0]["metrics"].as_object().unwrap().len(), 10);
-    let c: Vec<f64> = [4.0, 6.0, 8.0].iter().map(|n: &f64| 2.0 * (n - 1.0) / n).collect();
+    let c: Vec<f64> = [4.0, 6.0, 8.0]
+        .iter()
+        .map(|n: &f64| 2.0 * (n - 1.0) / n)
+        .collect();
     let mean = c.iter().sum::<f64>() / 3.0;
     let e = &v["ensemble"]["coordination_number"];
     assert_eq!(e["n"], 3);
@@ -134,7 +153,13 @@ fn flags_override_detection() {
     assert!((v["radius_of_gyration"].as_f64().unwrap() - 1e-8).abs() < 1e-22);
     // --gap widens the neighbour criterion.
     std::fs::write(&f, "0 0 0 1\n2.1 0 0 1\n").unwrap();
-    let v = json(&soot(&["analyze", "--json", "--gap", "0.1", f.to_str().unwrap()]));
+    let v = json(&soot(&[
+        "analyze",
+        "--json",
+        "--gap",
+        "0.1",
+        f.to_str().unwrap(),
+    ]));
     assert_eq!(v["coordination_number"].as_f64().unwrap(), 1.0);
     let v = json(&soot(&["analyze", "--json", f.to_str().unwrap()]));
     assert_eq!(v["coordination_number"].as_f64().unwrap(), 0.0);
@@ -148,16 +173,27 @@ fn expect_error(content: &str, name: &str, needle: &str) {
     assert_eq!(out.status.code(), Some(2), "{content:?}");
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(err.contains(&format!("{}:{needle}", f.display())), "{err} lacks {needle}");
+    assert!(
+        err.contains(&format!("{}:{needle}", f.display())),
+        "{err} lacks {needle}"
+    );
     assert!(!err.contains("panicked"));
 }
 
 #[test]
 fn malformed_inputs_exit_2_with_file_line_column() {
-    expect_error("x,y,z,r\n0,0,0,1.4e-8\n0,0,2.8e-8\n", "a.csv", "3:4: missing column");
+    expect_error(
+        "x,y,z,r\n0,0,0,1.4e-8\n0,0,2.8e-8\n",
+        "a.csv",
+        "3:4: missing column",
+    );
     expect_error("1 0 0 0\n1 2 abc 0\n", "b.txt", "2:3: not a number");
     expect_error("1 0 0 0\n1 2 nan 0\n", "c.txt", "2:3: non-finite");
-    expect_error("x,y,z,r\n0,0,0,1.4e-8\n0,0,2.8e-8,-1.4e-8\n", "d.csv", "3:4: radius must be positive");
+    expect_error(
+        "x,y,z,r\n0,0,0,1.4e-8\n0,0,2.8e-8,-1.4e-8\n",
+        "d.csv",
+        "3:4: radius must be positive",
+    );
     expect_error("", "e.txt", "1:0: no spheres");
     let out = soot(&["analyze", "/nonexistent/agg.csv"]);
     assert_eq!(out.status.code(), Some(2));

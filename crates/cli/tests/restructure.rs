@@ -6,7 +6,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn soot(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_soot")).arg("restructure").args(args).current_dir(cwd).output().expect("run soot")
+    Command::new(env!("CARGO_BIN_EXE_soot"))
+        .arg("restructure")
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run soot")
 }
 
 fn stderr(o: &Output) -> String {
@@ -14,7 +19,13 @@ fn stderr(o: &Output) -> String {
 }
 
 fn ok(o: &Output) {
-    assert!(o.status.success(), "exit {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), stderr(o));
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        stderr(o)
+    );
 }
 
 /// Columns of `timeseries.csv` by header name.
@@ -22,7 +33,9 @@ fn timeseries(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect()).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
+        .collect();
     (header, rows)
 }
 
@@ -49,7 +62,10 @@ fn run_small(extra: &[&str], out: &Path) -> Output {
 fn no_necks_compacts_coordination_rises_and_rg_falls() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
-    let o = run_small(&["--necking", "0", "--dt", "5e-14", "--duration", "2e-9"], &out);
+    let o = run_small(
+        &["--necking", "0", "--dt", "5e-14", "--duration", "2e-9"],
+        &out,
+    );
     ok(&o);
     let (h, rows) = timeseries(&out);
     assert_eq!(h.join(","), "t,coordination_number,convexity_3d,convexity_2d,radius_of_gyration,kinetic_energy,bonds,contacts");
@@ -74,10 +90,18 @@ fn no_necks_compacts_coordination_rises_and_rg_falls() {
     for key in ["wall_seconds", "steps_per_second"] {
         assert!(s[key].as_f64().unwrap() > 0.0, "{key}");
     }
-    for key in ["coordination_number", "convexity_3d", "convexity_2d", "radius_of_gyration"] {
+    for key in [
+        "coordination_number",
+        "convexity_3d",
+        "convexity_2d",
+        "radius_of_gyration",
+    ] {
         assert!(s["final"][key].is_number(), "final.{key}");
     }
-    assert_eq!(s["parameters"]["restructuring"]["dt"].as_f64().unwrap(), 5e-14);
+    assert_eq!(
+        s["parameters"]["restructuring"]["dt"].as_f64().unwrap(),
+        5e-14
+    );
     // final.csv: x,y,z,r of every particle; the stdout names the folder.
     let fin = std::fs::read_to_string(out.join("final.csv")).unwrap();
     assert!(fin.starts_with("x,y,z,r\n"));
@@ -90,13 +114,28 @@ fn no_necks_compacts_coordination_rises_and_rg_falls() {
 fn full_necking_keeps_coordination_within_ten_percent() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
-    ok(&run_small(&["--necking", "1", "--dt", "1e-14", "--duration", "2e-9", "--samples", "50"], &out));
+    ok(&run_small(
+        &[
+            "--necking",
+            "1",
+            "--dt",
+            "1e-14",
+            "--duration",
+            "2e-9",
+            "--samples",
+            "50",
+        ],
+        &out,
+    ));
     let (h, rows) = timeseries(&out);
     let c = column(&rows, &h, "coordination_number");
     let bonds = column(&rows, &h, "bonds");
     assert!(bonds[0] > 0.0 && bonds.iter().all(|&b| b == bonds[0]));
     let (c0, c1) = (c[0], *c.last().unwrap());
-    assert!((c1 - c0).abs() < 0.1 * c0, "coordination number {c0} -> {c1}");
+    assert!(
+        (c1 - c0).abs() < 0.1 * c0,
+        "coordination number {c0} -> {c1}"
+    );
 }
 
 #[test]
@@ -125,12 +164,23 @@ fn forced_unstable_dt_is_stopped_by_the_guard() {
     let o = run_small(&["--dt", "2e-11", "--duration", "1e-8", "--force"], &out);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
-    for needle in ["guard:", "particle", "step", "t = ", "likely cause", "exceeds the critical time step", "last_good.csv"] {
+    for needle in [
+        "guard:",
+        "particle",
+        "step",
+        "t = ",
+        "likely cause",
+        "exceeds the critical time step",
+        "last_good.csv",
+    ] {
         assert!(e.contains(needle), "missing {needle:?} in: {e}");
     }
     let last = std::fs::read_to_string(out.join("last_good.csv")).unwrap();
     assert_eq!(last.lines().count(), 31);
-    assert!(last.lines().skip(1).all(|l| l.split(',').all(|c| c.parse::<f64>().unwrap().is_finite())));
+    assert!(last
+        .lines()
+        .skip(1)
+        .all(|l| l.split(',').all(|c| c.parse::<f64>().unwrap().is_finite())));
     let s = summary(&out);
     assert_eq!(s["stop"]["reason"], "guard");
     assert_eq!(s["stop"]["complete"], false);
@@ -143,7 +193,19 @@ fn checkpoint_resume_is_bit_identical_to_a_straight_run() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     // Half the pairs necked: bond springs and contact springs both carry history across the pause.
-    let common = ["--necking", "0.5", "--dt", "2e-14", "--duration", "2.4e-10", "--samples", "40", "--vtk-every", "3000", "--plot"];
+    let common = [
+        "--necking",
+        "0.5",
+        "--dt",
+        "2e-14",
+        "--duration",
+        "2.4e-10",
+        "--samples",
+        "40",
+        "--vtk-every",
+        "3000",
+        "--plot",
+    ];
     ok(&run_small(&common, &a));
     // Interrupted after 5013 of 12000 steps (between samples, snapshots and
     // neighbour-list rebuilds), with periodic checkpoints.
@@ -158,9 +220,22 @@ fn checkpoint_resume_is_bit_identical_to_a_straight_run() {
     let o = soot(&["--resume", b.to_str().unwrap(), "--quiet"], tmp.path());
     ok(&o);
     assert_eq!(summary(&b)["steps"], 12000);
-    for f in ["final.csv", "timeseries.csv", "restructure.pvd", "plot.png", "vtk/step_0000009000.vtp", "vtk/step_0000012000.vtp"] {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs between the straight and the resumed run");
+    for f in [
+        "final.csv",
+        "timeseries.csv",
+        "restructure.pvd",
+        "plot.png",
+        "vtk/step_0000009000.vtp",
+        "vtk/step_0000012000.vtp",
+    ] {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(
+            x == y,
+            "{f} differs between the straight and the resumed run"
+        );
     }
     // A finished run cannot be resumed again.
     let o = soot(&["--resume", b.to_str().unwrap(), "--quiet"], tmp.path());
@@ -172,11 +247,33 @@ fn checkpoint_resume_is_bit_identical_to_a_straight_run() {
 fn same_inputs_give_the_same_bytes() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-    let args = ["--necking", "0.5", "--dt", "2e-14", "--duration", "2e-10", "--samples", "20", "--vtk-every", "5000"];
+    let args = [
+        "--necking",
+        "0.5",
+        "--dt",
+        "2e-14",
+        "--duration",
+        "2e-10",
+        "--samples",
+        "20",
+        "--vtk-every",
+        "5000",
+    ];
     ok(&run_small(&args, &a));
     ok(&run_small(&args, &b));
-    for f in ["final.csv", "timeseries.csv", "initial.csv", "config.toml", "restructure.pvd", "vtk/step_0000010000.vtp"] {
-        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f}");
+    for f in [
+        "final.csv",
+        "timeseries.csv",
+        "initial.csv",
+        "config.toml",
+        "restructure.pvd",
+        "vtk/step_0000010000.vtp",
+    ] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
     }
     let vtp = std::fs::read_to_string(a.join("vtk/step_0000000000.vtp")).unwrap();
     for name in ["Name=\"radius\"", "Name=\"velocity\"", "Name=\"bonded\""] {
@@ -189,7 +286,10 @@ fn same_inputs_give_the_same_bytes() {
 #[test]
 fn print_config_is_complete_toml_that_round_trips() {
     let tmp = tempfile::tempdir().unwrap();
-    let o = soot(&["--print-config", "--psi", "2e-9", "--necking", "0.7"], tmp.path());
+    let o = soot(
+        &["--print-config", "--psi", "2e-9", "--necking", "0.7"],
+        tmp.path(),
+    );
     ok(&o);
     let text = String::from_utf8(o.stdout).unwrap();
     let v: toml::Value = toml::from_str(&text).unwrap();
@@ -216,10 +316,16 @@ fn print_config_is_complete_toml_that_round_trips() {
     // Feeding it back gives the same configuration.
     let path = tmp.path().join("c.toml");
     std::fs::write(&path, &text).unwrap();
-    let o2 = soot(&["--print-config", "--config", path.to_str().unwrap()], tmp.path());
+    let o2 = soot(
+        &["--print-config", "--config", path.to_str().unwrap()],
+        tmp.path(),
+    );
     ok(&o2);
     assert_eq!(String::from_utf8(o2.stdout).unwrap(), text);
-    assert!(!tmp.path().join("runs").exists(), "--print-config must not run");
+    assert!(
+        !tmp.path().join("runs").exists(),
+        "--print-config must not run"
+    );
 }
 
 #[test]
@@ -229,7 +335,10 @@ fn malformed_config_gives_clear_errors() {
         ("[restructuring]\ndtt = 1e-15\n", &["dtt", "bad.toml"]),
         ("[capillary]\npsi = \"strong\"\n", &["psi", "bad.toml"]),
         ("[restructuring\n", &["bad.toml"]),
-        ("[restructuring]\nnecking = 2.0\n", &["restructuring.necking"]),
+        (
+            "[restructuring]\nnecking = 2.0\n",
+            &["restructuring.necking"],
+        ),
     ];
     for (text, needles) in cases {
         let path = tmp.path().join("bad.toml");
@@ -237,7 +346,11 @@ fn malformed_config_gives_clear_errors() {
         let o = soot(&["--config", path.to_str().unwrap(), "--quiet"], tmp.path());
         assert_eq!(o.status.code(), Some(2), "{text:?}: {}", stderr(&o));
         for n in needles {
-            assert!(stderr(&o).contains(n), "{text:?}: {n:?} not in {}", stderr(&o));
+            assert!(
+                stderr(&o).contains(n),
+                "{text:?}: {n:?} not in {}",
+                stderr(&o)
+            );
         }
     }
     let o = soot(&["--config", "/nonexistent/x.toml"], tmp.path());
@@ -250,20 +363,34 @@ fn malformed_aggregate_file_gives_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
     let cases: [(&str, &str); 3] = [
         ("x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0\n", "missing column"),
-        ("x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,zero,1.4e-8\n", "not a number"),
+        (
+            "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,zero,1.4e-8\n",
+            "not a number",
+        ),
         ("", "no spheres"),
     ];
     for (text, needle) in cases {
         let path = tmp.path().join("agg.csv");
         std::fs::write(&path, text).unwrap();
-        let o = soot(&["--aggregate", path.to_str().unwrap(), "--quiet"], tmp.path());
+        let o = soot(
+            &["--aggregate", path.to_str().unwrap(), "--quiet"],
+            tmp.path(),
+        );
         assert_eq!(o.status.code(), Some(2), "{text:?}: {}", stderr(&o));
-        assert!(stderr(&o).contains(needle) && stderr(&o).contains("agg.csv"), "{text:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(needle) && stderr(&o).contains("agg.csv"),
+            "{text:?}: {}",
+            stderr(&o)
+        );
     }
     let o = soot(&["--aggregate", "missing.csv"], tmp.path());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("missing.csv"));
-    assert!(!tmp.path().join("runs").join("restructure-missing-necking0-001").exists());
+    assert!(!tmp
+        .path()
+        .join("runs")
+        .join("restructure-missing-necking0-001")
+        .exists());
 }
 
 #[test]
@@ -272,23 +399,56 @@ fn aggregate_file_runs_and_default_folders_never_overwrite() {
     // Three touching spheres in a bent chain, in the authors' `r x y z` radius units.
     let path = tmp.path().join("chain.txt");
     std::fs::write(&path, "1 0 0 0\n1 2 0 0\n1 2 2 0\n1 4 2 0\n").unwrap();
-    let args = ["--aggregate", "chain.txt", "--dt", "5e-14", "--duration", "1e-10", "--samples", "10", "--quiet"];
+    let args = [
+        "--aggregate",
+        "chain.txt",
+        "--dt",
+        "5e-14",
+        "--duration",
+        "1e-10",
+        "--samples",
+        "10",
+        "--quiet",
+    ];
     ok(&soot(&args, tmp.path()));
     ok(&soot(&args, tmp.path()));
     let runs: Vec<PathBuf> = {
-        let mut v: Vec<PathBuf> = std::fs::read_dir(tmp.path().join("runs")).unwrap().map(|e| e.unwrap().path()).collect();
+        let mut v: Vec<PathBuf> = std::fs::read_dir(tmp.path().join("runs"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
         v.sort();
         v
     };
     assert_eq!(runs.len(), 2, "{runs:?}");
-    assert!(runs[0].ends_with("restructure-chain-necking0-001") && runs[1].ends_with("restructure-chain-necking0-002"), "{runs:?}");
+    assert!(
+        runs[0].ends_with("restructure-chain-necking0-001")
+            && runs[1].ends_with("restructure-chain-necking0-002"),
+        "{runs:?}"
+    );
     let s = summary(&runs[0]);
     assert_eq!(s["particles"], 4);
     assert_eq!(s["aggregate"]["source"], "file");
     let init = std::fs::read_to_string(runs[0].join("initial.csv")).unwrap();
-    assert!(init.lines().nth(2).unwrap().starts_with("2.8e-8,0e0,0e0,1.4e-8"), "{init}");
+    assert!(
+        init.lines()
+            .nth(2)
+            .unwrap()
+            .starts_with("2.8e-8,0e0,0e0,1.4e-8"),
+        "{init}"
+    );
     // An explicit --out that already holds a run is refused, not overwritten.
-    let o = soot(&["--out", runs[0].to_str().unwrap(), "--duration", "1e-10", "--dt", "5e-14"], tmp.path());
+    let o = soot(
+        &[
+            "--out",
+            runs[0].to_str().unwrap(),
+            "--duration",
+            "1e-10",
+            "--dt",
+            "5e-14",
+        ],
+        tmp.path(),
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("already holds a run"), "{}", stderr(&o));
 }
@@ -298,10 +458,26 @@ fn until_steady_stops_early_and_says_why() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = tmp.path().join("steady.toml");
     // A loose tolerance: steady as soon as the window is filled.
-    std::fs::write(&cfg, "[steady]\nwindow = 2e-10\ncoordination_tolerance = 10.0\nconvexity_tolerance = 1.0\n").unwrap();
+    std::fs::write(
+        &cfg,
+        "[steady]\nwindow = 2e-10\ncoordination_tolerance = 10.0\nconvexity_tolerance = 1.0\n",
+    )
+    .unwrap();
     let out = tmp.path().join("r");
-    let o =
-        run_small(&["--config", cfg.to_str().unwrap(), "--until-steady", "--dt", "5e-14", "--duration", "2e-9", "--samples", "100"], &out);
+    let o = run_small(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--until-steady",
+            "--dt",
+            "5e-14",
+            "--duration",
+            "2e-9",
+            "--samples",
+            "100",
+        ],
+        &out,
+    );
     ok(&o);
     let s = summary(&out);
     assert_eq!(s["stop"]["reason"], "steady");
@@ -311,7 +487,18 @@ fn until_steady_stops_early_and_says_why() {
     assert!((4000..40000).contains(&steps), "{steps}");
     assert_eq!(s["parameters"]["steady"]["enabled"], true);
     // A window shorter than two samples is refused.
-    let o = run_small(&["--until-steady", "--duration", "2e-8", "--dt", "5e-14", "--samples", "2"], &tmp.path().join("q"));
+    let o = run_small(
+        &[
+            "--until-steady",
+            "--duration",
+            "2e-8",
+            "--dt",
+            "5e-14",
+            "--samples",
+            "2",
+        ],
+        &tmp.path().join("q"),
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("steady.window"), "{}", stderr(&o));
 }
@@ -322,7 +509,14 @@ fn resume_rejects_garbage_and_conflicting_flags() {
     std::fs::write(tmp.path().join("checkpoint.bin"), b"not a checkpoint").unwrap();
     let o = soot(&["--resume", tmp.path().to_str().unwrap()], tmp.path());
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("not a `soot restructure` checkpoint"), "{}", stderr(&o));
-    let o = soot(&["--resume", tmp.path().to_str().unwrap(), "--dt", "1e-15"], tmp.path());
+    assert!(
+        stderr(&o).contains("not a `soot restructure` checkpoint"),
+        "{}",
+        stderr(&o)
+    );
+    let o = soot(
+        &["--resume", tmp.path().to_str().unwrap(), "--dt", "1e-15"],
+        tmp.path(),
+    );
     assert_eq!(o.status.code(), Some(2));
 }

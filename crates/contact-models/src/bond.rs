@@ -2,7 +2,10 @@
 
 use crate::kernels::{apply_pair, kinematics, rotate_spring};
 use crate::{check, ParamError};
-use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness, Vec3};
+use dem_core::{
+    ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
+    Vec3,
+};
 use serde::{Deserialize, Serialize};
 
 /// Bond coefficients (TOML section `[bond]`): stiffness k (N/m) and damping
@@ -31,7 +34,16 @@ pub struct BondParams {
 impl Default for BondParams {
     /// The paper's values (Figure 3; `parameters.toml` `[bond]`).
     fn default() -> Self {
-        Self { k_n: 1e5, gamma_n: 1.25e-7, k_t: 1e5, gamma_t: 2.5e-8, k_r: 1e5, gamma_r: 6.25e-9, k_o: 1e5, gamma_o: 6.25e-9 }
+        Self {
+            k_n: 1e5,
+            gamma_n: 1.25e-7,
+            k_t: 1e5,
+            gamma_t: 2.5e-8,
+            k_r: 1e5,
+            gamma_r: 6.25e-9,
+            k_o: 1e5,
+            gamma_o: 6.25e-9,
+        }
     }
 }
 
@@ -96,18 +108,45 @@ impl PairModel for ElasticBond {
         BOND_HISTORY
     }
     fn stiffness(&self) -> Stiffness {
-        Stiffness { normal: self.p.k_n, tangential: self.p.k_t, rolling: self.p.k_r, torsion: self.p.k_o }
+        Stiffness {
+            normal: self.p.k_n,
+            tangential: self.p.k_t,
+            rolling: self.p.k_r,
+            torsion: self.p.k_o,
+        }
     }
 
-    fn accumulate(&self, b: &PairBatch, p: &Particles, mut hist: HistoryMut<'_>, out: &mut ForceAccum, dt: f64) {
+    fn accumulate(
+        &self,
+        b: &PairBatch,
+        p: &Particles,
+        mut hist: HistoryMut<'_>,
+        out: &mut ForceAccum,
+        dt: f64,
+    ) {
         let c = &self.p;
         let mut diss = 0.0;
         for g in &b.pairs {
             let (i, j) = (g.i as usize, g.j as usize);
             let n = &g.n;
-            let k = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
+            let k = kinematics(
+                n,
+                g.gap,
+                p.radius[i],
+                p.radius[j],
+                &p.vel[i],
+                &p.vel[j],
+                &p.omega[i],
+                &p.omega[j],
+            );
             // Dashpots see the integrator's predicted end-of-step velocities.
-            let kd = k.with_velocities(n, &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
+            let kd = k.with_velocities(
+                n,
+                &p.vel_damp[i],
+                &p.vel_damp[j],
+                &p.omega_damp[i],
+                &p.omega_damp[j],
+            );
             let h = hist.record(g.slot, BOND_HISTORY);
             // Normal: stretch from rest length; positive force pulls i toward j.
             let vn = kd.normal_rate(n);
@@ -117,11 +156,18 @@ impl PairModel for ElasticBond {
             let xr = rotate_spring(&Vec3::new(h[3], h[4], h[5]), n) + k.rolling_rate(n) * dt;
             let xo = h[6] + k.torsion_rate(n) * dt;
             h.copy_from_slice(&[xt.x, xt.y, xt.z, xr.x, xr.y, xr.z, xo]);
-            let (vt, vr, vo) = (kd.tangential_rate(n), kd.rolling_rate(n), kd.torsion_rate(n));
+            let (vt, vr, vo) = (
+                kd.tangential_rate(n),
+                kd.rolling_rate(n),
+                kd.torsion_rate(n),
+            );
             let f_t = xt * c.k_t + vt * c.gamma_t;
             let f_r = xr * c.k_r + vr * c.gamma_r;
             let f_o = c.k_o * xo + c.gamma_o * vo;
-            diss += c.gamma_n * vn * vn + c.gamma_t * vt.norm_squared() + c.gamma_r * vr.norm_squared() + c.gamma_o * vo * vo;
+            diss += c.gamma_n * vn * vn
+                + c.gamma_t * vt.norm_squared()
+                + c.gamma_r * vr.norm_squared()
+                + c.gamma_o * vo * vo;
             apply_pair(out, i, j, n, &k, &(n * f_n), &f_t, &f_r, f_o);
         }
         out.power += diss;

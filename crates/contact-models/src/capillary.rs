@@ -25,7 +25,12 @@ pub struct CapillaryParams {
 impl Default for CapillaryParams {
     /// The paper's values (`parameters.toml` `[capillary]`).
     fn default() -> Self {
-        Self { psi: 1e-9, d_cutoff: 56e-9, kappa: 1.78571429e8, tail: 0.01 }
+        Self {
+            psi: 1e-9,
+            d_cutoff: 56e-9,
+            kappa: 1.78571429e8,
+            tail: 0.01,
+        }
     }
 }
 
@@ -46,7 +51,11 @@ impl Capillary {
         check("capillary.kappa", p.kappa, 0.0, true)?;
         check("capillary.tail", p.tail, 0.0, true)?;
         if p.tail >= 0.5 {
-            return Err(ParamError { name: "capillary.tail", value: p.tail, reason: "must be < 0.5 (the force is psi/2 at d_cutoff)".into() });
+            return Err(ParamError {
+                name: "capillary.tail",
+                value: p.tail,
+                reason: "must be < 0.5 (the force is psi/2 at d_cutoff)".into(),
+            });
         }
         let range = p.d_cutoff + (1.0 - 2.0 * p.tail).atanh() / p.kappa;
         Ok(Self { p, range })
@@ -74,7 +83,14 @@ impl PairModel for Capillary {
         self.range
     }
 
-    fn accumulate(&self, b: &PairBatch, _p: &Particles, _hist: HistoryMut<'_>, out: &mut ForceAccum, _dt: f64) {
+    fn accumulate(
+        &self,
+        b: &PairBatch,
+        _p: &Particles,
+        _hist: HistoryMut<'_>,
+        out: &mut ForceAccum,
+        _dt: f64,
+    ) {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
         for (g, fr) in b.pairs.iter().zip(out.radial.iter_mut()) {
             let f = capillary_force(psi, kappa, dc, g.dist);
@@ -84,6 +100,9 @@ impl PairModel for Capillary {
 
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, _hist: HistoryRef<'_>) -> f64 {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        b.pairs.iter().map(|g| capillary_potential(psi, kappa, dc, range, g.dist)).sum()
+        b.pairs
+            .iter()
+            .map(|g| capillary_potential(psi, kappa, dc, range, g.dist))
+            .sum()
     }
 }

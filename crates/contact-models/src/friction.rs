@@ -1,8 +1,13 @@
 //! Frictional (non-bonded) contact after Luding (2008), paper section 2.1.3, Eqs. 13-17.
 
-use crate::kernels::{apply_pair, coulomb_spring, coulomb_spring_scalar, kinematics, rotate_spring};
+use crate::kernels::{
+    apply_pair, coulomb_spring, coulomb_spring_scalar, kinematics, rotate_spring,
+};
 use crate::{check, ParamError};
-use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness, Vec3};
+use dem_core::{
+    ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
+    Vec3,
+};
 use serde::{Deserialize, Serialize};
 
 /// Contact coefficients (TOML section `[friction]`). `mu_*` are static
@@ -79,7 +84,17 @@ impl FrictionParams {
 /// lengths after and before the step).
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn spring_loss(power: &mut f64, loss: &mut f64, slip: bool, f_dot_rate: f64, eta_rate2: f64, k: f64, new2: f64, old2: f64, dt: f64) {
+fn spring_loss(
+    power: &mut f64,
+    loss: &mut f64,
+    slip: bool,
+    f_dot_rate: f64,
+    eta_rate2: f64,
+    k: f64,
+    new2: f64,
+    old2: f64,
+    dt: f64,
+) {
     if slip {
         *loss += f_dot_rate * dt - 0.5 * k * (new2 - old2);
     } else {
@@ -114,10 +129,18 @@ impl LudingFriction {
         check("friction.mu_t", p.mu_t, 0.0, false)?;
         check("friction.mu_r", p.mu_r, 0.0, false)?;
         check("friction.mu_o", p.mu_o, 0.0, false)?;
-        for (name, v) in [("friction.phi_t", p.phi_t), ("friction.phi_r", p.phi_r), ("friction.phi_o", p.phi_o)] {
+        for (name, v) in [
+            ("friction.phi_t", p.phi_t),
+            ("friction.phi_r", p.phi_r),
+            ("friction.phi_o", p.phi_o),
+        ] {
             check(name, v, 0.0, false)?;
             if v > 1.0 {
-                return Err(ParamError { name, value: v, reason: "must be <= 1 (dynamic friction cannot exceed static)".into() });
+                return Err(ParamError {
+                    name,
+                    value: v,
+                    reason: "must be <= 1 (dynamic friction cannot exceed static)".into(),
+                });
             }
         }
         Ok(Self { p })
@@ -147,13 +170,27 @@ impl PairModel for LudingFriction {
     }
     fn history_energy(&self, h: &[f64]) -> f64 {
         let c = &self.p;
-        0.5 * (c.k_t * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]) + c.k_r * (h[3] * h[3] + h[4] * h[4] + h[5] * h[5]) + c.k_o * h[6] * h[6])
+        0.5 * (c.k_t * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
+            + c.k_r * (h[3] * h[3] + h[4] * h[4] + h[5] * h[5])
+            + c.k_o * h[6] * h[6])
     }
     fn stiffness(&self) -> Stiffness {
-        Stiffness { normal: self.p.k_n, tangential: self.p.k_t, rolling: self.p.k_r, torsion: self.p.k_o }
+        Stiffness {
+            normal: self.p.k_n,
+            tangential: self.p.k_t,
+            rolling: self.p.k_r,
+            torsion: self.p.k_o,
+        }
     }
 
-    fn accumulate(&self, b: &PairBatch, p: &Particles, mut hist: HistoryMut<'_>, out: &mut ForceAccum, dt: f64) {
+    fn accumulate(
+        &self,
+        b: &PairBatch,
+        p: &Particles,
+        mut hist: HistoryMut<'_>,
+        out: &mut ForceAccum,
+        dt: f64,
+    ) {
         let c = &self.p;
         let (mut power, mut slip_loss) = (0.0, 0.0);
         for g in &b.pairs {
@@ -162,8 +199,23 @@ impl PairModel for LudingFriction {
             }
             let (i, j) = (g.i as usize, g.j as usize);
             let n = &g.n;
-            let k = kinematics(n, g.gap, p.radius[i], p.radius[j], &p.vel[i], &p.vel[j], &p.omega[i], &p.omega[j]);
-            let kd = k.with_velocities(n, &p.vel_damp[i], &p.vel_damp[j], &p.omega_damp[i], &p.omega_damp[j]);
+            let k = kinematics(
+                n,
+                g.gap,
+                p.radius[i],
+                p.radius[j],
+                &p.vel[i],
+                &p.vel[j],
+                &p.omega[i],
+                &p.omega[j],
+            );
+            let kd = k.with_velocities(
+                n,
+                &p.vel_damp[i],
+                &p.vel_damp[j],
+                &p.omega_damp[i],
+                &p.omega_damp[j],
+            );
             let h = hist.record(g.slot, FRICTION_HISTORY);
             // Normal: repulsive spring-dashpot on the overlap, never attractive.
             let ov = -g.gap;
@@ -175,15 +227,66 @@ impl PairModel for LudingFriction {
             // Springs advance with the drift velocities; dashpots use the predicted ones.
             let vt = kd.tangential_rate(n);
             let old_t = rotate_spring(&Vec3::new(h[0], h[1], h[2]), n);
-            let (f_t, xt, slip_t) = coulomb_spring(old_t + k.tangential_rate(n) * dt, &vt, c.k_t, c.gamma_t, c.mu_t * f_n, c.phi_t * c.mu_t * f_n);
-            spring_loss(&mut power, &mut slip_loss, slip_t, f_t.dot(&vt), c.gamma_t * vt.norm_squared(), c.k_t, xt.norm_squared(), old_t.norm_squared(), dt);
+            let (f_t, xt, slip_t) = coulomb_spring(
+                old_t + k.tangential_rate(n) * dt,
+                &vt,
+                c.k_t,
+                c.gamma_t,
+                c.mu_t * f_n,
+                c.phi_t * c.mu_t * f_n,
+            );
+            spring_loss(
+                &mut power,
+                &mut slip_loss,
+                slip_t,
+                f_t.dot(&vt),
+                c.gamma_t * vt.norm_squared(),
+                c.k_t,
+                xt.norm_squared(),
+                old_t.norm_squared(),
+                dt,
+            );
             let vr = kd.rolling_rate(n);
             let old_r = rotate_spring(&Vec3::new(h[3], h[4], h[5]), n);
-            let (f_r, xr, slip_r) = coulomb_spring(old_r + k.rolling_rate(n) * dt, &vr, c.k_r, c.gamma_r, c.mu_r * f_n, c.phi_r * c.mu_r * f_n);
-            spring_loss(&mut power, &mut slip_loss, slip_r, f_r.dot(&vr), c.gamma_r * vr.norm_squared(), c.k_r, xr.norm_squared(), old_r.norm_squared(), dt);
+            let (f_r, xr, slip_r) = coulomb_spring(
+                old_r + k.rolling_rate(n) * dt,
+                &vr,
+                c.k_r,
+                c.gamma_r,
+                c.mu_r * f_n,
+                c.phi_r * c.mu_r * f_n,
+            );
+            spring_loss(
+                &mut power,
+                &mut slip_loss,
+                slip_r,
+                f_r.dot(&vr),
+                c.gamma_r * vr.norm_squared(),
+                c.k_r,
+                xr.norm_squared(),
+                old_r.norm_squared(),
+                dt,
+            );
             let vo = kd.torsion_rate(n);
-            let (f_o, xo, slip_o) = coulomb_spring_scalar(h[6] + k.torsion_rate(n) * dt, vo, c.k_o, c.gamma_o, c.mu_o * f_n, c.phi_o * c.mu_o * f_n);
-            spring_loss(&mut power, &mut slip_loss, slip_o, f_o * vo, c.gamma_o * vo * vo, c.k_o, xo * xo, h[6] * h[6], dt);
+            let (f_o, xo, slip_o) = coulomb_spring_scalar(
+                h[6] + k.torsion_rate(n) * dt,
+                vo,
+                c.k_o,
+                c.gamma_o,
+                c.mu_o * f_n,
+                c.phi_o * c.mu_o * f_n,
+            );
+            spring_loss(
+                &mut power,
+                &mut slip_loss,
+                slip_o,
+                f_o * vo,
+                c.gamma_o * vo * vo,
+                c.k_o,
+                xo * xo,
+                h[6] * h[6],
+                dt,
+            );
             h.copy_from_slice(&[xt.x, xt.y, xt.z, xr.x, xr.y, xr.z, xo]);
             apply_pair(out, i, j, n, &k, &(n * -f_n), &f_t, &f_r, f_o);
         }
@@ -199,7 +302,8 @@ impl PairModel for LudingFriction {
                 continue;
             }
             let ov = -g.gap;
-            e_sum += 0.5 * c.k_n * ov * ov + self.history_energy(hist.record(g.slot, FRICTION_HISTORY));
+            e_sum +=
+                0.5 * c.k_n * ov * ov + self.history_energy(hist.record(g.slot, FRICTION_HISTORY));
         }
         e_sum
     }

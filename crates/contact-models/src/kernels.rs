@@ -28,19 +28,46 @@ pub struct Kinematics {
 /// and for rolling without slip.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub fn kinematics(n: &Vec3, gap: f64, r_i: f64, r_j: f64, v_i: &Vec3, v_j: &Vec3, w_i: &Vec3, w_j: &Vec3) -> Kinematics {
+pub fn kinematics(
+    n: &Vec3,
+    gap: f64,
+    r_i: f64,
+    r_j: f64,
+    v_i: &Vec3,
+    v_j: &Vec3,
+    w_i: &Vec3,
+    w_j: &Vec3,
+) -> Kinematics {
     let a_i = r_i + 0.5 * gap;
     let a_j = r_j + 0.5 * gap;
     let v = v_j - v_i - (w_i * a_i + w_j * a_j).cross(n);
-    Kinematics { a_i, a_j, a_roll: 2.0 * a_i * a_j / (a_i + a_j), r_tors: 2.0 * r_i * r_j / (r_i + r_j), v, w: w_j - w_i }
+    Kinematics {
+        a_i,
+        a_j,
+        a_roll: 2.0 * a_i * a_j / (a_i + a_j),
+        r_tors: 2.0 * r_i * r_j / (r_i + r_j),
+        v,
+        w: w_j - w_i,
+    }
 }
 
 impl Kinematics {
     /// The same pair's kinematics for other velocities, reusing the lever arms
     /// (the dashpots see the integrator's predicted velocities).
     #[inline]
-    pub fn with_velocities(&self, n: &Vec3, v_i: &Vec3, v_j: &Vec3, w_i: &Vec3, w_j: &Vec3) -> Kinematics {
-        Kinematics { v: v_j - v_i - (w_i * self.a_i + w_j * self.a_j).cross(n), w: w_j - w_i, ..*self }
+    pub fn with_velocities(
+        &self,
+        n: &Vec3,
+        v_i: &Vec3,
+        v_j: &Vec3,
+        w_i: &Vec3,
+        w_j: &Vec3,
+    ) -> Kinematics {
+        Kinematics {
+            v: v_j - v_i - (w_i * self.a_i + w_j * self.a_j).cross(n),
+            w: w_j - w_i,
+            ..*self
+        }
     }
 
     /// Normal rate of separation (v . n), m/s (Eq. 7).
@@ -79,7 +106,11 @@ pub fn rotate_spring(xi: &Vec3, n: &Vec3) -> Vec3 {
     if t2 > 1e-24 * m2 {
         t * (m2 / t2).sqrt()
     } else {
-        let axis = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+        let axis = if n.x.abs() < 0.9 {
+            Vec3::x()
+        } else {
+            Vec3::y()
+        };
         n.cross(&axis).normalize() * m2.sqrt()
     }
 }
@@ -93,7 +124,14 @@ pub fn rotate_spring(xi: &Vec3, n: &Vec3) -> Vec3 {
 /// reset so that k xi' + eta rate equals it (Eq. 17 in this sign convention).
 /// Returns (force, stored spring, slipped).
 #[inline]
-pub fn coulomb_spring(xi: Vec3, rate: &Vec3, k: f64, eta: f64, limit_static: f64, limit_dynamic: f64) -> (Vec3, Vec3, bool) {
+pub fn coulomb_spring(
+    xi: Vec3,
+    rate: &Vec3,
+    k: f64,
+    eta: f64,
+    limit_static: f64,
+    limit_dynamic: f64,
+) -> (Vec3, Vec3, bool) {
     let f0 = xi * k + rate * eta;
     let m2 = f0.norm_squared();
     if m2 <= limit_static * limit_static {
@@ -106,7 +144,14 @@ pub fn coulomb_spring(xi: Vec3, rate: &Vec3, k: f64, eta: f64, limit_static: f64
 
 /// Scalar version of [`coulomb_spring`] for the torsion spring along n.
 #[inline]
-pub fn coulomb_spring_scalar(xi: f64, rate: f64, k: f64, eta: f64, limit_static: f64, limit_dynamic: f64) -> (f64, f64, bool) {
+pub fn coulomb_spring_scalar(
+    xi: f64,
+    rate: f64,
+    k: f64,
+    eta: f64,
+    limit_static: f64,
+    limit_dynamic: f64,
+) -> (f64, f64, bool) {
     let f0 = k * xi + eta * rate;
     if f0.abs() <= limit_static {
         (f0, xi, false)
@@ -122,7 +167,17 @@ pub fn coulomb_spring_scalar(xi: f64, rate: f64, k: f64, eta: f64, limit_static:
 /// with torques that conserve angular momentum about any point.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub fn apply_pair(out: &mut ForceAccum, i: usize, j: usize, n: &Vec3, k: &Kinematics, f_normal: &Vec3, f_t: &Vec3, f_r: &Vec3, f_o: f64) {
+pub fn apply_pair(
+    out: &mut ForceAccum,
+    i: usize,
+    j: usize,
+    n: &Vec3,
+    k: &Kinematics,
+    f_normal: &Vec3,
+    f_t: &Vec3,
+    f_r: &Vec3,
+    f_o: f64,
+) {
     let f = f_normal + f_t;
     out.force[i] += f;
     out.force[j] -= f;
@@ -179,6 +234,7 @@ pub fn hamaker_potential(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
 /// (ln2 split in two parts so r is exact), exp(r) by its Taylor series to
 /// degree 13 (truncation below 1e-17 relative), times 2^k built from bits.
 #[inline]
+#[allow(clippy::excessive_precision)]
 pub fn exp_bounded(y: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
@@ -240,7 +296,9 @@ mod tests {
         let (a, r1, r2) = (1e-19, 14e-9, 9e-9);
         for &g in &[0.3e-9, 1e-9, 5e-9, 20e-9] {
             let h = g * 1e-5;
-            let num = (hamaker_potential_raw(a, r1, r2, g + h) - hamaker_potential_raw(a, r1, r2, g - h)) / (2.0 * h);
+            let num = (hamaker_potential_raw(a, r1, r2, g + h)
+                - hamaker_potential_raw(a, r1, r2, g - h))
+                / (2.0 * h);
             let f = hamaker_force_raw(a, r1, r2, g);
             assert!((num - f).abs() <= 1e-6 * f.abs(), "gap {g}: {num} vs {f}");
         }
@@ -272,8 +330,13 @@ mod tests {
             let eq23 = 0.5 * psi * (1.0 - (kappa * (d - dc)).tanh());
             assert!((capillary_force(psi, kappa, dc, d) - eq23).abs() <= 1e-15 * psi);
             let h = 1e-14;
-            let num = -(capillary_potential(psi, kappa, dc, 70e-9, d + h) - capillary_potential(psi, kappa, dc, 70e-9, d - h)) / (2.0 * h);
-            assert!((num + capillary_force(psi, kappa, dc, d)).abs() <= 1e-6 * psi, "d {d}");
+            let num = -(capillary_potential(psi, kappa, dc, 70e-9, d + h)
+                - capillary_potential(psi, kappa, dc, 70e-9, d - h))
+                / (2.0 * h);
+            assert!(
+                (num + capillary_force(psi, kappa, dc, d)).abs() <= 1e-6 * psi,
+                "d {d}"
+            );
         }
         assert!(capillary_force(psi, kappa, dc, 1.0) <= 1e-300 * psi);
     }
@@ -315,6 +378,9 @@ mod tests {
         let vj = wj.cross(&(n * r));
         let k = kinematics(&n, 0.0, r, r, &Vec3::zeros(), &vj, &Vec3::zeros(), &wj);
         assert!(k.tangential_rate(&n).norm() < 1e-15 * vj.norm());
-        assert!(k.rolling_rate(&n).norm() > 0.0, "rolling is resisted by the rolling spring");
+        assert!(
+            k.rolling_rate(&n).norm() > 0.0,
+            "rolling is resisted by the rolling spring"
+        );
     }
 }

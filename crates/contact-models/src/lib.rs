@@ -25,7 +25,12 @@ pub use necks::{select_necks, NeckRule};
 pub use vdw::{Hamaker, VdwParams};
 
 /// Check that a coefficient is finite and at least `min` (or above it when `strict`).
-pub(crate) fn check(name: &'static str, value: f64, min: f64, strict: bool) -> Result<f64, ParamError> {
+pub(crate) fn check(
+    name: &'static str,
+    value: f64,
+    min: f64,
+    strict: bool,
+) -> Result<f64, ParamError> {
     let ok = value.is_finite() && if strict { value > min } else { value >= min };
     if ok {
         Ok(value)
@@ -35,6 +40,10 @@ pub(crate) fn check(name: &'static str, value: f64, min: f64, strict: bool) -> R
             (true, true) => format!("must be > {min}"),
             (true, false) => format!("must be >= {min}"),
         };
-        Err(ParamError { name, value, reason })
+        Err(ParamError {
+            name,
+            value,
+            reason,
+        })
     }
 }

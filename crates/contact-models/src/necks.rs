@@ -28,7 +28,11 @@ impl NeckRule {
     pub fn validate(&self) -> Result<(), ParamError> {
         check("necking", self.fraction, 0.0, false)?;
         if self.fraction > 1.0 {
-            return Err(ParamError { name: "necking", value: self.fraction, reason: "must be <= 1".into() });
+            return Err(ParamError {
+                name: "necking",
+                value: self.fraction,
+                reason: "must be <= 1".into(),
+            });
         }
         check("bond.d_crit", self.d_crit, 0.0, false)?;
         Ok(())
@@ -46,7 +50,11 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
 /// Candidate pairs (gap < d_crit, sorted), then a seeded shuffle; with
 /// `acyclic`, candidates closing a cycle are dropped in shuffled order; the
 /// first round(fraction x remaining) become necks. Returns (necks, candidates).
-pub fn select_necks(pos: &[Vec3], radii: &[f64], rule: &NeckRule) -> Result<(Vec<[u32; 2]>, usize), ParamError> {
+pub fn select_necks(
+    pos: &[Vec3],
+    radii: &[f64],
+    rule: &NeckRule,
+) -> Result<(Vec<[u32; 2]>, usize), ParamError> {
     rule.validate()?;
     let r_max = radii.iter().copied().fold(0.0, f64::max);
     let mut nl = NeighborList::new(2.0 * r_max + rule.d_crit.max(1e-30), 0.0, 1);
@@ -55,7 +63,10 @@ pub fn select_necks(pos: &[Vec3], radii: &[f64], rule: &NeckRule) -> Result<(Vec
         .pairs
         .iter()
         .copied()
-        .filter(|&[i, j]| (pos[j as usize] - pos[i as usize]).norm() - radii[i as usize] - radii[j as usize] < rule.d_crit)
+        .filter(|&[i, j]| {
+            (pos[j as usize] - pos[i as usize]).norm() - radii[i as usize] - radii[j as usize]
+                < rule.d_crit
+        })
         .collect();
     let total = cand.len();
     cand.shuffle(&mut ChaCha8Rng::seed_from_u64(rule.seed));

@@ -24,7 +24,11 @@ pub struct VdwParams {
 impl Default for VdwParams {
     /// The paper's values (`parameters.toml` `[vdw]`).
     fn default() -> Self {
-        Self { hamaker_particle: 1e-19, h0: 1e-9, cutoff_gap: 10e-9 }
+        Self {
+            hamaker_particle: 1e-19,
+            h0: 1e-9,
+            cutoff_gap: 10e-9,
+        }
     }
 }
 
@@ -62,7 +66,14 @@ impl PairModel for Hamaker {
         2.0 * r_max + self.p.cutoff_gap
     }
 
-    fn accumulate(&self, b: &PairBatch, p: &Particles, _hist: HistoryMut<'_>, out: &mut ForceAccum, _dt: f64) {
+    fn accumulate(
+        &self,
+        b: &PairBatch,
+        p: &Particles,
+        _hist: HistoryMut<'_>,
+        out: &mut ForceAccum,
+        _dt: f64,
+    ) {
         let (a, h0, cut) = (self.p.hamaker_particle, self.p.h0, self.p.cutoff_gap);
         for (g, fr) in b.pairs.iter().zip(out.radial.iter_mut()) {
             if g.gap < cut {

@@ -27,10 +27,20 @@ impl BondList {
         for (k, &[a, b]) in pairs.iter().enumerate() {
             let (i, j) = (a.min(b), a.max(b));
             if i == j {
-                return Err(CoreError::BadBond { index: k, i: a, j: b, reason: "joins a particle to itself" });
+                return Err(CoreError::BadBond {
+                    index: k,
+                    i: a,
+                    j: b,
+                    reason: "joins a particle to itself",
+                });
             }
             if j as usize >= pos.len() {
-                return Err(CoreError::BadBond { index: k, i: a, j: b, reason: "refers to a missing particle" });
+                return Err(CoreError::BadBond {
+                    index: k,
+                    i: a,
+                    j: b,
+                    reason: "refers to a missing particle",
+                });
             }
             out.pairs.push([i, j]);
             out.rest.push((pos[j as usize] - pos[i as usize]).norm());

@@ -26,7 +26,10 @@ pub struct PairHistory {
 impl PairHistory {
     /// An empty store with `width` values per record.
     pub fn new(width: usize) -> Self {
-        Self { width, ..Default::default() }
+        Self {
+            width,
+            ..Default::default()
+        }
     }
 
     /// Number of live records.

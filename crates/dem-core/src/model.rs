@@ -35,7 +35,13 @@ pub struct ForceAccum {
 impl ForceAccum {
     /// Zeroed buffers for `n` particles.
     pub fn new(n: usize) -> Self {
-        Self { force: vec![Vec3::zeros(); n], torque: vec![Vec3::zeros(); n], radial: Vec::new(), power: 0.0, dissipated: 0.0 }
+        Self {
+            force: vec![Vec3::zeros(); n],
+            torque: vec![Vec3::zeros(); n],
+            radial: Vec::new(),
+            power: 0.0,
+            dissipated: 0.0,
+        }
     }
 
     /// Zero all entries, resizing to `n`.
@@ -145,7 +151,14 @@ pub trait PairModel: Send + Sync {
     /// `batch` into `out`, advancing its springs by their rates times `dt`
     /// (`dt = 0` evaluates without advancing); add the dashpot power to
     /// `out.power` and energy lost in slip events to `out.dissipated`.
-    fn accumulate(&self, batch: &PairBatch, p: &Particles, hist: HistoryMut<'_>, out: &mut ForceAccum, dt: f64);
+    fn accumulate(
+        &self,
+        batch: &PairBatch,
+        p: &Particles,
+        hist: HistoryMut<'_>,
+        out: &mut ForceAccum,
+        dt: f64,
+    );
 
     /// Energy stored by the model over `batch` at the current state, J.
     fn stored_energy(&self, batch: &PairBatch, p: &Particles, hist: HistoryRef<'_>) -> f64;

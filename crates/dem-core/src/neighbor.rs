@@ -60,7 +60,9 @@ impl NeighborList {
             return true;
         }
         let lim2 = 0.25 * self.skin * self.skin;
-        pos.iter().zip(&self.built_at).any(|(p, q)| (p - q).norm_squared() > lim2)
+        pos.iter()
+            .zip(&self.built_at)
+            .any(|(p, q)| (p - q).norm_squared() > lim2)
     }
 
     /// Rebuild from scratch by binning particles into cubic cells of side at
@@ -194,7 +196,13 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         for &(n, box_side) in &[(2usize, 1.0), (50, 3.0), (400, 6.0), (300, 40.0)] {
             let pos: Vec<Vec3> = (0..n)
-                .map(|_| Vec3::new(rng.random::<f64>(), rng.random::<f64>(), rng.random::<f64>() * 0.1) * box_side)
+                .map(|_| {
+                    Vec3::new(
+                        rng.random::<f64>(),
+                        rng.random::<f64>(),
+                        rng.random::<f64>() * 0.1,
+                    ) * box_side
+                })
                 .collect();
             let mut nl = NeighborList::new(1.0, 0.1, 20);
             nl.build(&pos);
@@ -204,7 +212,12 @@ mod tests {
 
     #[test]
     fn non_finite_positions_terminate_and_drop_out() {
-        let pos = vec![Vec3::zeros(), Vec3::new(0.5, 0.0, 0.0), Vec3::new(f64::NAN, 0.0, 0.0), Vec3::new(f64::INFINITY, 1.0, 0.0)];
+        let pos = vec![
+            Vec3::zeros(),
+            Vec3::new(0.5, 0.0, 0.0),
+            Vec3::new(f64::NAN, 0.0, 0.0),
+            Vec3::new(f64::INFINITY, 1.0, 0.0),
+        ];
         let mut nl = NeighborList::new(1.0, 0.1, 20);
         nl.build(&pos);
         assert_eq!(nl.pairs, vec![[0, 1]]);

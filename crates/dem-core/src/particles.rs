@@ -67,27 +67,61 @@ pub struct Particles {
 impl Particles {
     /// Spheres of the given centres and radii, density (kg/m^3) and inertia
     /// model, at rest. Rejects non-finite positions and non-positive radii.
-    pub fn new(pos: Vec<Vec3>, radius: Vec<f64>, density: f64, inertia: Inertia) -> Result<Self, CoreError> {
+    pub fn new(
+        pos: Vec<Vec3>,
+        radius: Vec<f64>,
+        density: f64,
+        inertia: Inertia,
+    ) -> Result<Self, CoreError> {
         if radius.len() != pos.len() {
-            return Err(CoreError::Length { what: "radii", expected: pos.len(), got: radius.len() });
+            return Err(CoreError::Length {
+                what: "radii",
+                expected: pos.len(),
+                got: radius.len(),
+            });
         }
         if !(density.is_finite() && density > 0.0) {
-            return Err(CoreError::BadParameter { name: "density", value: density, reason: "must be finite and > 0" });
+            return Err(CoreError::BadParameter {
+                name: "density",
+                value: density,
+                reason: "must be finite and > 0",
+            });
         }
         if pos.len() > u32::MAX as usize {
-            return Err(CoreError::BadParameter { name: "particle count", value: pos.len() as f64, reason: "exceeds u32" });
+            return Err(CoreError::BadParameter {
+                name: "particle count",
+                value: pos.len() as f64,
+                reason: "exceeds u32",
+            });
         }
         for (i, (p, &r)) in pos.iter().zip(&radius).enumerate() {
             if let Some(&v) = p.iter().find(|v| !v.is_finite()) {
-                return Err(CoreError::BadParticle { index: i, quantity: "position", value: v, reason: "not finite" });
+                return Err(CoreError::BadParticle {
+                    index: i,
+                    quantity: "position",
+                    value: v,
+                    reason: "not finite",
+                });
             }
             if !(r.is_finite() && r > 0.0) {
-                return Err(CoreError::BadParticle { index: i, quantity: "radius", value: r, reason: "must be finite and > 0" });
+                return Err(CoreError::BadParticle {
+                    index: i,
+                    quantity: "radius",
+                    value: r,
+                    reason: "must be finite and > 0",
+                });
             }
         }
         let n = pos.len();
-        let mass: Vec<f64> = radius.iter().map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r).collect();
-        let inert: Vec<f64> = mass.iter().zip(&radius).map(|(m, r)| inertia.factor() * m * r * r).collect();
+        let mass: Vec<f64> = radius
+            .iter()
+            .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            .collect();
+        let inert: Vec<f64> = mass
+            .iter()
+            .zip(&radius)
+            .map(|(m, r)| inertia.factor() * m * r * r)
+            .collect();
         Ok(Self {
             id: (0..n as u32).collect(),
             pos,
@@ -123,12 +157,20 @@ impl Particles {
 
     /// Translational kinetic energy, J.
     pub fn kinetic_translational(&self) -> f64 {
-        self.vel.iter().zip(&self.mass).map(|(v, m)| 0.5 * m * v.norm_squared()).sum()
+        self.vel
+            .iter()
+            .zip(&self.mass)
+            .map(|(v, m)| 0.5 * m * v.norm_squared())
+            .sum()
     }
 
     /// Rotational kinetic energy, J.
     pub fn kinetic_rotational(&self) -> f64 {
-        self.omega.iter().zip(&self.inertia).map(|(w, i)| 0.5 * i * w.norm_squared()).sum()
+        self.omega
+            .iter()
+            .zip(&self.inertia)
+            .map(|(w, i)| 0.5 * i * w.norm_squared())
+            .sum()
     }
 
     /// Total linear momentum, kg m/s.
@@ -138,13 +180,22 @@ impl Particles {
 
     /// Total angular momentum about the origin, orbital plus spin, kg m^2/s.
     pub fn angular_momentum(&self) -> Vec3 {
-        (0..self.len()).map(|i| self.pos[i].cross(&self.vel[i]) * self.mass[i] + self.omega[i] * self.inertia[i]).sum()
+        (0..self.len())
+            .map(|i| {
+                self.pos[i].cross(&self.vel[i]) * self.mass[i] + self.omega[i] * self.inertia[i]
+            })
+            .sum()
     }
 
     /// Centre of mass, m.
     pub fn centre_of_mass(&self) -> Vec3 {
         let m: f64 = self.mass.iter().sum();
-        self.pos.iter().zip(&self.mass).map(|(p, mi)| p * *mi).sum::<Vec3>() / m
+        self.pos
+            .iter()
+            .zip(&self.mass)
+            .map(|(p, mi)| p * *mi)
+            .sum::<Vec3>()
+            / m
     }
 
     /// Set the dashpot velocities to the current velocities plus `h` times

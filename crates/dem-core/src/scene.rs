@@ -2,7 +2,10 @@
 
 use crate::history::NONE;
 use crate::model::{HistoryMut, HistoryRef, Stiffness};
-use crate::{BondList, CoreError, ForceAccum, NeighborList, PairBatch, PairGeom, PairHistory, PairModel, PairSource, Particles, StepError};
+use crate::{
+    BondList, CoreError, ForceAccum, NeighborList, PairBatch, PairGeom, PairHistory, PairModel,
+    PairSource, Particles, StepError,
+};
 use serde::{Deserialize, Serialize};
 
 /// Everything about the interactions that evolves in time: the part of a
@@ -55,7 +58,9 @@ pub struct EnergyReport {
 impl EnergyReport {
     /// Kinetic plus stored energy, J.
     pub fn mechanical(&self) -> f64 {
-        self.kinetic_translational + self.kinetic_rotational + self.stored.iter().map(|s| s.1).sum::<f64>()
+        self.kinetic_translational
+            + self.kinetic_rotational
+            + self.stored.iter().map(|s| s.1).sum::<f64>()
     }
     /// Mechanical energy plus the dissipated work: conserved by the exact dynamics, J.
     pub fn total(&self) -> f64 {
@@ -94,11 +99,20 @@ impl Scene {
         p: &Particles,
     ) -> Result<Self, CoreError> {
         if !(verlet_radius.is_finite() && verlet_radius > 0.0) {
-            return Err(CoreError::BadParameter { name: "verlet_radius", value: verlet_radius, reason: "must be finite and > 0" });
+            return Err(CoreError::BadParameter {
+                name: "verlet_radius",
+                value: verlet_radius,
+                reason: "must be finite and > 0",
+            });
         }
         for (k, &[i, j]) in bonds.pairs.iter().enumerate() {
             if i == j || j as usize >= p.len() {
-                return Err(CoreError::BadBond { index: k, i, j, reason: "refers to a missing particle or to itself" });
+                return Err(CoreError::BadBond {
+                    index: k,
+                    i,
+                    j,
+                    reason: "refers to a missing particle or to itself",
+                });
             }
         }
         let r_max = p.max_radius();
@@ -110,8 +124,14 @@ impl Scene {
             match m.source() {
                 PairSource::Neighbours => {
                     let range = m.range(r_max);
+                    // Written negated so that a NaN range is refused too.
+                    #[allow(clippy::neg_cmp_op_on_partial_ord)]
                     if !(range < verlet_radius) {
-                        return Err(CoreError::VerletTooShort { verlet: verlet_radius, model: m.name(), range });
+                        return Err(CoreError::VerletTooShort {
+                            verlet: verlet_radius,
+                            model: m.name(),
+                            range,
+                        });
                     }
                     max_range = max_range.max(range);
                     offsets.push(nb_width);
@@ -163,7 +183,11 @@ impl Scene {
     /// come from a scene built with the same models.
     pub fn restore(&mut self, state: SceneState) -> Result<(), CoreError> {
         if state.dissipated.len() != self.models.len() {
-            return Err(CoreError::Length { what: "checkpoint models", expected: self.models.len(), got: state.dissipated.len() });
+            return Err(CoreError::Length {
+                what: "checkpoint models",
+                expected: self.models.len(),
+                got: state.dissipated.len(),
+            });
         }
         self.state = state;
         Ok(())
@@ -182,12 +206,15 @@ impl Scene {
 
     /// Stiffest springs over all models (component-wise maximum).
     pub fn stiffness(&self) -> Stiffness {
-        self.models.iter().map(|m| m.stiffness()).fold(Stiffness::default(), |a, b| Stiffness {
-            normal: a.normal.max(b.normal),
-            tangential: a.tangential.max(b.tangential),
-            rolling: a.rolling.max(b.rolling),
-            torsion: a.torsion.max(b.torsion),
-        })
+        self.models
+            .iter()
+            .map(|m| m.stiffness())
+            .fold(Stiffness::default(), |a, b| Stiffness {
+                normal: a.normal.max(b.normal),
+                tangential: a.tangential.max(b.tangential),
+                rolling: a.rolling.max(b.rolling),
+                torsion: a.torsion.max(b.torsion),
+            })
     }
 
     /// Largest angular frequency of one spring of the scene acting between
@@ -255,12 +282,23 @@ impl Scene {
             let b = &mut self.bond_batch.pairs;
             b.clear();
             let bonds = &self.state.bonds;
-            b.extend(bonds.pairs.iter().zip(&bonds.rest).enumerate().map(|(k, (&[i, j], &rest))| {
-                let (iu, ju) = (i as usize, j as usize);
-                let d = pos[ju] - pos[iu];
-                let dist = d.norm();
-                PairGeom { n: d / dist, dist, gap: dist - rad[iu] - rad[ju], rest, i, j, slot: k as u32, bonded: true }
-            }));
+            b.extend(bonds.pairs.iter().zip(&bonds.rest).enumerate().map(
+                |(k, (&[i, j], &rest))| {
+                    let (iu, ju) = (i as usize, j as usize);
+                    let d = pos[ju] - pos[iu];
+                    let dist = d.norm();
+                    PairGeom {
+                        n: d / dist,
+                        dist,
+                        gap: dist - rad[iu] - rad[ju],
+                        rest,
+                        i,
+                        j,
+                        slot: k as u32,
+                        bonded: true,
+                    }
+                },
+            ));
         }
         if self.has_neighbor_models {
             let b = &mut self.nb_batch.pairs;
@@ -269,7 +307,9 @@ impl Scene {
             b.reserve(st.neighbors.pairs.len());
             let r2 = self.max_range * self.max_range;
             let hist = &mut st.history;
-            for (k, (&[i, j], &bonded)) in st.neighbors.pairs.iter().zip(&st.pair_bonded).enumerate() {
+            for (k, (&[i, j], &bonded)) in
+                st.neighbors.pairs.iter().zip(&st.pair_bonded).enumerate()
+            {
                 let (iu, ju) = (i as usize, j as usize);
                 let d = pos[ju] - pos[iu];
                 let d2 = d.norm_squared();
@@ -285,7 +325,8 @@ impl Scene {
                         for (m, model) in self.models.iter().enumerate() {
                             if model.source() == PairSource::Neighbours && model.history_len() > 0 {
                                 let o = self.offsets[m];
-                                st.dissipated[m] += model.history_energy(&rec[o..o + model.history_len()]);
+                                st.dissipated[m] +=
+                                    model.history_energy(&rec[o..o + model.history_len()]);
                             }
                         }
                         hist.clear(k);
@@ -293,8 +334,21 @@ impl Scene {
                 }
                 if d2 < r2 {
                     let dist = d2.sqrt();
-                    let slot = if self.history_gap.is_some() { hist.slot_of_pair[k] } else { NONE };
-                    b.push(PairGeom { n: d * (1.0 / dist), dist, gap: dist - ri - rj, rest: 0.0, i, j, slot, bonded });
+                    let slot = if self.history_gap.is_some() {
+                        hist.slot_of_pair[k]
+                    } else {
+                        NONE
+                    };
+                    b.push(PairGeom {
+                        n: d * (1.0 / dist),
+                        dist,
+                        gap: dist - ri - rj,
+                        rest: 0.0,
+                        i,
+                        j,
+                        slot,
+                        bonded,
+                    });
                 }
             }
         }
@@ -305,8 +359,13 @@ impl Scene {
     /// dashpot work of the step by `rule`. Rebuilds the neighbour list when needed.
     pub fn compute_forces(&mut self, p: &mut Particles, dt: f64, rule: Quadrature) {
         self.maybe_rebuild(p);
-        if self.has_neighbor_models && self.state.history.slot_of_pair.len() != self.state.neighbors.pairs.len() {
-            self.state.history.slot_of_pair.resize(self.state.neighbors.pairs.len(), NONE);
+        if self.has_neighbor_models
+            && self.state.history.slot_of_pair.len() != self.state.neighbors.pairs.len()
+        {
+            self.state
+                .history
+                .slot_of_pair
+                .resize(self.state.neighbors.pairs.len(), NONE);
         }
         self.fill_batches(p);
         self.accum.reset(p.len());
@@ -316,10 +375,22 @@ impl Scene {
             self.accum.dissipated = 0.0;
             self.accum.power = 0.0;
             let (batch, data, width) = match m.source() {
-                PairSource::Bonds => (&self.bond_batch, &mut self.state.bonds.history[..], self.state.bonds.width),
-                PairSource::Neighbours => (&self.nb_batch, &mut self.state.history.data[..], self.state.history.width),
+                PairSource::Bonds => (
+                    &self.bond_batch,
+                    &mut self.state.bonds.history[..],
+                    self.state.bonds.width,
+                ),
+                PairSource::Neighbours => (
+                    &self.nb_batch,
+                    &mut self.state.history.data[..],
+                    self.state.history.width,
+                ),
             };
-            let hist = HistoryMut { data, width, offset: self.offsets[k] };
+            let hist = HistoryMut {
+                data,
+                width,
+                offset: self.offsets[k],
+            };
             m.accumulate(batch, p, hist, &mut self.accum, dt);
             let (p0, p1) = (self.state.last_power[k], self.accum.power);
             self.state.dissipated[k] += self.accum.dissipated
@@ -357,16 +428,40 @@ impl Scene {
         let mut stored = Vec::with_capacity(self.models.len());
         for (k, m) in self.models.iter().enumerate() {
             let (batch, data, width) = match m.source() {
-                PairSource::Bonds => (&self.bond_batch, &self.state.bonds.history[..], self.state.bonds.width),
-                PairSource::Neighbours => (&self.nb_batch, &self.state.history.data[..], self.state.history.width),
+                PairSource::Bonds => (
+                    &self.bond_batch,
+                    &self.state.bonds.history[..],
+                    self.state.bonds.width,
+                ),
+                PairSource::Neighbours => (
+                    &self.nb_batch,
+                    &self.state.history.data[..],
+                    self.state.history.width,
+                ),
             };
-            stored.push((m.name(), m.stored_energy(batch, p, HistoryRef { data, width, offset: self.offsets[k] })));
+            stored.push((
+                m.name(),
+                m.stored_energy(
+                    batch,
+                    p,
+                    HistoryRef {
+                        data,
+                        width,
+                        offset: self.offsets[k],
+                    },
+                ),
+            ));
         }
         EnergyReport {
             kinetic_translational: p.kinetic_translational(),
             kinetic_rotational: p.kinetic_rotational(),
             stored,
-            dissipated: self.models.iter().zip(&self.state.dissipated).map(|(m, d)| (m.name(), *d)).collect(),
+            dissipated: self
+                .models
+                .iter()
+                .zip(&self.state.dissipated)
+                .map(|(m, d)| (m.name(), *d))
+                .collect(),
         }
     }
 
@@ -377,11 +472,21 @@ impl Scene {
 
     /// First particle with a non-finite position, velocity or force, if any.
     pub fn check_finite(&self, p: &Particles) -> Result<(), StepError> {
-        let fields: [(&'static str, &Vec<crate::Vec3>); 5] =
-            [("position", &p.pos), ("velocity", &p.vel), ("angular velocity", &p.omega), ("force", &p.force), ("torque", &p.torque)];
+        let fields: [(&'static str, &Vec<crate::Vec3>); 5] = [
+            ("position", &p.pos),
+            ("velocity", &p.vel),
+            ("angular velocity", &p.omega),
+            ("force", &p.force),
+            ("torque", &p.torque),
+        ];
         for (quantity, v) in fields {
             if let Some(i) = v.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
-                return Err(StepError::NonFinite { quantity, particle: i, step: self.state.step, time: self.state.time });
+                return Err(StepError::NonFinite {
+                    quantity,
+                    particle: i,
+                    step: self.state.step,
+                    time: self.state.time,
+                });
             }
         }
         Ok(())

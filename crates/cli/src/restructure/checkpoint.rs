@@ -61,19 +61,35 @@ pub struct Checkpoint {
 /// Encode a checkpoint.
 pub fn encode(ck: &Checkpoint) -> Result<Vec<u8>, String> {
     let mut out = MAGIC.to_vec();
-    out.extend(bincode::serde::encode_to_vec(ck, bincode::config::standard()).map_err(|e| format!("cannot encode checkpoint: {e}"))?);
+    out.extend(
+        bincode::serde::encode_to_vec(ck, bincode::config::standard())
+            .map_err(|e| format!("cannot encode checkpoint: {e}"))?,
+    );
     Ok(out)
 }
 
 /// Decode a checkpoint; `name` is used in errors.
 pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
     if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-        return Err(format!("{}: not a `soot restructure` checkpoint (or from an incompatible version)", name.display()));
+        return Err(format!(
+            "{}: not a `soot restructure` checkpoint (or from an incompatible version)",
+            name.display()
+        ));
     }
-    let (ck, used): (Checkpoint, usize) = bincode::serde::decode_from_slice(&bytes[MAGIC.len()..], bincode::config::standard())
-        .map_err(|e| format!("{}: corrupt or incompatible checkpoint: {e}", name.display()))?;
+    let (ck, used): (Checkpoint, usize) =
+        bincode::serde::decode_from_slice(&bytes[MAGIC.len()..], bincode::config::standard())
+            .map_err(|e| {
+                format!(
+                    "{}: corrupt or incompatible checkpoint: {e}",
+                    name.display()
+                )
+            })?;
     if used != bytes.len() - MAGIC.len() {
-        return Err(format!("{}: corrupt checkpoint ({} trailing bytes)", name.display(), bytes.len() - MAGIC.len() - used));
+        return Err(format!(
+            "{}: corrupt checkpoint ({} trailing bytes)",
+            name.display(),
+            bytes.len() - MAGIC.len() - used
+        ));
     }
     Ok(ck)
 }
@@ -85,9 +101,21 @@ mod tests {
 
     #[test]
     fn round_trip_and_rejects_garbage() {
-        let p = Particles::new(vec![Vec3::zeros(), Vec3::new(3e-8, 0.0, 0.0)], vec![14e-9; 2], 1700.0, Inertia::Solid).unwrap();
-        let scene = dem_core::Scene::new(vec![], dem_core::BondList::default(), 7e-8, 20, &p).unwrap();
-        let m = Morph { coordination_number: 0.0, convexity_3d: 0.5, convexity_2d: 0.6, radius_of_gyration: 1.5e-8 };
+        let p = Particles::new(
+            vec![Vec3::zeros(), Vec3::new(3e-8, 0.0, 0.0)],
+            vec![14e-9; 2],
+            1700.0,
+            Inertia::Solid,
+        )
+        .unwrap();
+        let scene =
+            dem_core::Scene::new(vec![], dem_core::BondList::default(), 7e-8, 20, &p).unwrap();
+        let m = Morph {
+            coordination_number: 0.0,
+            convexity_3d: 0.5,
+            convexity_2d: 0.6,
+            radius_of_gyration: 1.5e-8,
+        };
         let ck = Checkpoint {
             config_toml: "[restructuring]\n".into(),
             particles: p,
@@ -100,7 +128,10 @@ mod tests {
                 wall_seconds: 1.0,
                 neck_candidates: 0,
                 necks: 0,
-                source: Source { kind: "generated".into(), detail: String::new() },
+                source: Source {
+                    kind: "generated".into(),
+                    detail: String::new(),
+                },
                 forced: false,
             },
         };
@@ -108,8 +139,19 @@ mod tests {
         // Scratch fields (the dashpot velocities) are not saved: compare what is.
         let back = decode(&bytes, Path::new("c")).unwrap();
         assert_eq!(encode(&back).unwrap(), bytes);
-        assert_eq!((back.particles.pos, back.scene, back.progress), (ck.particles.pos.clone(), ck.scene.clone(), ck.progress.clone()));
-        assert!(decode(b"hello", Path::new("c")).unwrap_err().contains("not a"));
-        assert!(decode(&bytes[..bytes.len() - 3], Path::new("c")).unwrap_err().contains("corrupt"));
+        assert_eq!(
+            (back.particles.pos, back.scene, back.progress),
+            (
+                ck.particles.pos.clone(),
+                ck.scene.clone(),
+                ck.progress.clone()
+            )
+        );
+        assert!(decode(b"hello", Path::new("c"))
+            .unwrap_err()
+            .contains("not a"));
+        assert!(decode(&bytes[..bytes.len() - 3], Path::new("c"))
+            .unwrap_err()
+            .contains("corrupt"));
     }
 }

@@ -57,7 +57,13 @@ pub struct Restructuring {
 
 impl Default for Restructuring {
     fn default() -> Self {
-        Self { dt: 5e-15, duration: 5e-8, necking: 0.0, seed: 1, neck_seed: None }
+        Self {
+            dt: 5e-15,
+            duration: 5e-8,
+            necking: 0.0,
+            seed: 1,
+            neck_seed: None,
+        }
     }
 }
 
@@ -109,7 +115,14 @@ pub struct AggregateSource {
 
 impl Default for AggregateSource {
     fn default() -> Self {
-        Self { file: None, columns: ColumnsCfg::Auto, units: UnitsCfg::Auto, n: 150, df: 1.8, kf: 1.4 }
+        Self {
+            file: None,
+            columns: ColumnsCfg::Auto,
+            units: UnitsCfg::Auto,
+            n: 150,
+            df: 1.8,
+            kf: 1.4,
+        }
     }
 }
 
@@ -127,7 +140,11 @@ pub struct ParticleCfg {
 
 impl Default for ParticleCfg {
     fn default() -> Self {
-        Self { radius: 14e-9, density: 1700.0, inertia: Inertia::Solid }
+        Self {
+            radius: 14e-9,
+            density: 1700.0,
+            inertia: Inertia::Solid,
+        }
     }
 }
 
@@ -144,7 +161,10 @@ pub struct NeighborCfg {
 
 impl Default for NeighborCfg {
     fn default() -> Self {
-        Self { update_period: 20, verlet_radius: 70e-9 }
+        Self {
+            update_period: 20,
+            verlet_radius: 70e-9,
+        }
     }
 }
 
@@ -239,7 +259,11 @@ pub struct GuardCfg {
 
 impl Default for GuardCfg {
     fn default() -> Self {
-        Self { every: 20, max_speed: 1000.0, max_overlap: 0.5 }
+        Self {
+            every: 20,
+            max_speed: 1000.0,
+            max_overlap: 0.5,
+        }
     }
 }
 
@@ -259,7 +283,12 @@ pub struct SteadyCfg {
 
 impl Default for SteadyCfg {
     fn default() -> Self {
-        Self { enabled: false, window: 5e-9, coordination_tolerance: 0.02, convexity_tolerance: 0.005 }
+        Self {
+            enabled: false,
+            window: 5e-9,
+            coordination_tolerance: 0.02,
+            convexity_tolerance: 0.005,
+        }
     }
 }
 
@@ -279,7 +308,12 @@ pub struct OutputCfg {
 
 impl Default for OutputCfg {
     fn default() -> Self {
-        Self { samples: 200, vtk_every: 0, checkpoint_every: 0, plot: false }
+        Self {
+            samples: 200,
+            vtk_every: 0,
+            checkpoint_every: 0,
+            plot: false,
+        }
     }
 }
 
@@ -318,8 +352,13 @@ pub struct Overrides {
 
 /// Parse a TOML configuration; errors name the file, the line and the key.
 pub fn parse_toml(text: &str, path: &Path) -> Result<Config, String> {
-    let mut cfg: Config =
-        toml::from_str(text).map_err(|e| format!("{}: invalid configuration: {}", path.display(), e.to_string().trim_end()))?;
+    let mut cfg: Config = toml::from_str(text).map_err(|e| {
+        format!(
+            "{}: invalid configuration: {}",
+            path.display(),
+            e.to_string().trim_end()
+        )
+    })?;
     // A relative aggregate path in a file is relative to that file.
     if let Some(f) = &cfg.aggregate.file {
         if f.is_relative() {
@@ -393,31 +432,51 @@ impl Config {
             self.restructuring.neck_seed = Some(self.restructuring.seed);
         }
         let r = &self.restructuring;
-        for (name, v) in [("restructuring.seed", r.seed), ("restructuring.neck_seed", self.neck_seed())] {
+        for (name, v) in [
+            ("restructuring.seed", r.seed),
+            ("restructuring.neck_seed", self.neck_seed()),
+        ] {
             if v > i64::MAX as u64 {
-                return Err(format!("{name} = {v}: must be at most {} (TOML integers are signed 64-bit)", i64::MAX));
+                return Err(format!(
+                    "{name} = {v}: must be at most {} (TOML integers are signed 64-bit)",
+                    i64::MAX
+                ));
             }
         }
         positive("restructuring.dt", r.dt)?;
         positive("restructuring.duration", r.duration)?;
         if r.duration < r.dt {
-            return Err(format!("restructuring.duration = {:e} s is shorter than one time step (dt = {:e} s)", r.duration, r.dt));
+            return Err(format!(
+                "restructuring.duration = {:e} s is shorter than one time step (dt = {:e} s)",
+                r.duration, r.dt
+            ));
         }
         let steps = r.duration / r.dt;
         if steps > 1e15 {
-            return Err(format!("restructuring.duration / dt = {steps:e} steps is too many"));
+            return Err(format!(
+                "restructuring.duration / dt = {steps:e} steps is too many"
+            ));
         }
         if !(r.necking.is_finite() && (0.0..=1.0).contains(&r.necking)) {
-            return Err(format!("restructuring.necking = {}: must be in [0, 1]", r.necking));
+            return Err(format!(
+                "restructuring.necking = {}: must be in [0, 1]",
+                r.necking
+            ));
         }
         positive("particle.radius", self.particle.radius)?;
         positive("particle.density", self.particle.density)?;
-        positive("neighbor_list.verlet_radius", self.neighbor_list.verlet_radius)?;
+        positive(
+            "neighbor_list.verlet_radius",
+            self.neighbor_list.verlet_radius,
+        )?;
         if self.neighbor_list.update_period == 0 {
             return Err("neighbor_list.update_period = 0: must be at least 1".into());
         }
         if !(self.analysis.neighbor_gap.is_finite() && self.analysis.neighbor_gap >= 0.0) {
-            return Err(format!("analysis.neighbor_gap = {}: must be finite and >= 0", self.analysis.neighbor_gap));
+            return Err(format!(
+                "analysis.neighbor_gap = {}: must be finite and >= 0",
+                self.analysis.neighbor_gap
+            ));
         }
         if self.guard.every == 0 {
             return Err("guard.every = 0: must be at least 1".into());
@@ -425,8 +484,14 @@ impl Config {
         positive("guard.max_speed", self.guard.max_speed)?;
         positive("guard.max_overlap", self.guard.max_overlap)?;
         positive("steady.window", self.steady.window)?;
-        nonneg("steady.coordination_tolerance", self.steady.coordination_tolerance)?;
-        nonneg("steady.convexity_tolerance", self.steady.convexity_tolerance)?;
+        nonneg(
+            "steady.coordination_tolerance",
+            self.steady.coordination_tolerance,
+        )?;
+        nonneg(
+            "steady.convexity_tolerance",
+            self.steady.convexity_tolerance,
+        )?;
         if self.output.samples == 0 {
             return Err("output.samples = 0: must be at least 1".into());
         }
@@ -453,7 +518,9 @@ impl Config {
 
     /// The neck seed after [`Config::resolve`].
     pub fn neck_seed(&self) -> u64 {
-        self.restructuring.neck_seed.unwrap_or(self.restructuring.seed)
+        self.restructuring
+            .neck_seed
+            .unwrap_or(self.restructuring.seed)
     }
 
     /// The configuration as TOML (what `--print-config` prints and `config.toml` holds).
@@ -491,7 +558,15 @@ mod tests {
         assert_eq!(c.neighbor_list.verlet_radius, 70e-9);
         assert_eq!(c.neighbor_list.update_period, 20);
         assert_eq!(c.total_steps(), 10_000_000);
-        assert_eq!((c.aggregate.n, c.aggregate.df, c.aggregate.kf, c.restructuring.seed), (150, 1.8, 1.4, 1));
+        assert_eq!(
+            (
+                c.aggregate.n,
+                c.aggregate.df,
+                c.aggregate.kf,
+                c.restructuring.seed
+            ),
+            (150, 1.8, 1.4, 1)
+        );
         assert_eq!(c.neck_seed(), 1);
     }
 
@@ -529,9 +604,17 @@ mod tests {
     #[test]
     fn overrides_win_and_bad_values_are_named() {
         let mut c = Config::default();
-        c.apply(&Overrides { dt: Some(1e-14), psi: Some(2e-9), seed: Some(7), ..Default::default() });
+        c.apply(&Overrides {
+            dt: Some(1e-14),
+            psi: Some(2e-9),
+            seed: Some(7),
+            ..Default::default()
+        });
         let c = c.resolve().unwrap();
-        assert_eq!((c.restructuring.dt, c.capillary.psi, c.neck_seed()), (1e-14, 2e-9, 7));
+        assert_eq!(
+            (c.restructuring.dt, c.capillary.psi, c.neck_seed()),
+            (1e-14, 2e-9, 7)
+        );
         let mut bad = Config::default();
         bad.restructuring.necking = 1.5;
         assert!(bad.resolve().unwrap_err().contains("restructuring.necking"));
@@ -542,7 +625,11 @@ mod tests {
 
     #[test]
     fn relative_aggregate_path_is_relative_to_the_config_file() {
-        let c = parse_toml("[aggregate]\nfile = \"a.csv\"\n", Path::new("/some/dir/run.toml")).unwrap();
+        let c = parse_toml(
+            "[aggregate]\nfile = \"a.csv\"\n",
+            Path::new("/some/dir/run.toml"),
+        )
+        .unwrap();
         assert_eq!(c.aggregate.file.unwrap(), PathBuf::from("/some/dir/a.csv"));
     }
 }

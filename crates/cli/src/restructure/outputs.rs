@@ -60,7 +60,14 @@ pub fn timeseries_csv(rows: &[Row]) -> String {
         let _ = writeln!(
             s,
             "{:e},{},{},{},{:e},{:e},{},{}",
-            r.t, m.coordination_number, m.convexity_3d, m.convexity_2d, m.radius_of_gyration, r.kinetic_energy, r.bonds, r.contacts
+            r.t,
+            m.coordination_number,
+            m.convexity_3d,
+            m.convexity_2d,
+            m.radius_of_gyration,
+            r.kinetic_energy,
+            r.bonds,
+            r.contacts
         );
     }
     s
@@ -70,7 +77,13 @@ pub fn timeseries_csv(rows: &[Row]) -> String {
 /// point arrays `radius`, `velocity`, `angular_velocity` and `bonded`
 /// (1 when the particle has at least one neck), and one line cell per bond.
 /// ParaView: Glyph filter, sphere, scale by `radius`.
-pub fn vtp(pos: &[Vec3], radii: &[f64], vel: &[Vec3], omega: &[Vec3], bonds: &[[u32; 2]]) -> String {
+pub fn vtp(
+    pos: &[Vec3],
+    radii: &[f64],
+    vel: &[Vec3],
+    omega: &[Vec3],
+    bonds: &[[u32; 2]],
+) -> String {
     let n = pos.len();
     let mut bonded = vec![0u8; n];
     for &[i, j] in bonds {
@@ -139,7 +152,11 @@ pub fn pvd(snaps: &[Snapshot]) -> String {
     let mut s =
         String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n<Collection>\n");
     for sn in snaps {
-        let _ = writeln!(s, "<DataSet timestep=\"{:e}\" group=\"\" part=\"0\" file=\"{}\"/>", sn.t, sn.file);
+        let _ = writeln!(
+            s,
+            "<DataSet timestep=\"{:e}\" group=\"\" part=\"0\" file=\"{}\"/>",
+            sn.t, sn.file
+        );
     }
     s.push_str("</Collection>\n</VTKFile>\n");
     s
@@ -160,7 +177,10 @@ const FONT_CANDIDATES: &[&str] = &[
 ];
 
 fn find_ttf(dir: &std::path::Path, depth: usize) -> Option<std::path::PathBuf> {
-    let mut entries: Vec<_> = std::fs::read_dir(dir).ok()?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let mut entries: Vec<_> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
     entries.sort();
     for p in &entries {
         if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("ttf")) {
@@ -170,7 +190,10 @@ fn find_ttf(dir: &std::path::Path, depth: usize) -> Option<std::path::PathBuf> {
     if depth == 0 {
         return None;
     }
-    entries.iter().filter(|p| p.is_dir()).find_map(|p| find_ttf(p, depth - 1))
+    entries
+        .iter()
+        .filter(|p| p.is_dir())
+        .find_map(|p| find_ttf(p, depth - 1))
 }
 
 /// Register a system font for plotters once per process; false when none loads.
@@ -178,7 +201,10 @@ fn ensure_font() -> bool {
     use std::sync::OnceLock;
     static LOADED: OnceLock<bool> = OnceLock::new();
     *LOADED.get_or_init(|| {
-        let mut paths: Vec<std::path::PathBuf> = FONT_CANDIDATES.iter().map(std::path::PathBuf::from).collect();
+        let mut paths: Vec<std::path::PathBuf> = FONT_CANDIDATES
+            .iter()
+            .map(std::path::PathBuf::from)
+            .collect();
         for d in ["/usr/share/fonts", "/usr/local/share/fonts"] {
             if let Some(p) = find_ttf(std::path::Path::new(d), 3) {
                 paths.push(p);
@@ -187,7 +213,13 @@ fn ensure_font() -> bool {
         for p in paths {
             if let Ok(bytes) = std::fs::read(&p) {
                 let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes).is_ok() {
+                if plotters::style::register_font(
+                    "sans-serif",
+                    plotters::style::FontStyle::Normal,
+                    bytes,
+                )
+                .is_ok()
+                {
                     return true;
                 }
             }
@@ -214,7 +246,9 @@ pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
         let t_ns: Vec<f64> = rows.iter().map(|r| r.t * 1e9).collect();
         let t_max = t_ns.last().copied().unwrap_or(0.0).max(1e-12);
         let range = |vals: &mut dyn Iterator<Item = f64>| {
-            let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
             if !lo.is_finite() {
                 return (0.0, 1.0);
             }
@@ -222,7 +256,11 @@ pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
             (lo - pad, hi + pad)
         };
         let (c_lo, c_hi) = range(&mut rows.iter().map(|r| r.morph.coordination_number));
-        let (x_lo, x_hi) = range(&mut rows.iter().flat_map(|r| [r.morph.convexity_3d, r.morph.convexity_2d]));
+        let (x_lo, x_hi) = range(
+            &mut rows
+                .iter()
+                .flat_map(|r| [r.morph.convexity_3d, r.morph.convexity_2d]),
+        );
         let blue = RGBColor(31, 119, 180);
         let orange = RGBColor(255, 127, 14);
         let green = RGBColor(44, 160, 44);
@@ -232,15 +270,27 @@ pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
                 &top,
                 (c_lo, c_hi),
                 "coordination number",
-                vec![("coordination number", blue, rows.iter().map(|r| r.morph.coordination_number).collect())],
+                vec![(
+                    "coordination number",
+                    blue,
+                    rows.iter().map(|r| r.morph.coordination_number).collect(),
+                )],
             ),
             (
                 &bottom,
                 (x_lo, x_hi),
                 "convexity",
                 vec![
-                    ("3D convexity", orange, rows.iter().map(|r| r.morph.convexity_3d).collect()),
-                    ("2D convexity (mean of xy, xz, yz)", green, rows.iter().map(|r| r.morph.convexity_2d).collect()),
+                    (
+                        "3D convexity",
+                        orange,
+                        rows.iter().map(|r| r.morph.convexity_3d).collect(),
+                    ),
+                    (
+                        "2D convexity (mean of xy, xz, yz)",
+                        green,
+                        rows.iter().map(|r| r.morph.convexity_2d).collect(),
+                    ),
                 ],
             ),
         ];
@@ -252,17 +302,38 @@ pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
             } else {
                 b.x_label_area_size(5).y_label_area_size(5);
             }
-            let mut chart = b.build_cartesian_2d(0.0..t_max, lo..hi).map_err(|e| e.to_string())?;
+            let mut chart = b
+                .build_cartesian_2d(0.0..t_max, lo..hi)
+                .map_err(|e| e.to_string())?;
             if text {
-                chart.configure_mesh().x_desc("t (ns)").y_desc(ylabel).label_style(("sans-serif", 16)).draw().map_err(|e| e.to_string())?;
+                chart
+                    .configure_mesh()
+                    .x_desc("t (ns)")
+                    .y_desc(ylabel)
+                    .label_style(("sans-serif", 16))
+                    .draw()
+                    .map_err(|e| e.to_string())?;
             } else {
-                chart.configure_mesh().x_labels(0).y_labels(0).disable_x_mesh().disable_y_mesh().draw().map_err(|e| e.to_string())?;
+                chart
+                    .configure_mesh()
+                    .x_labels(0)
+                    .y_labels(0)
+                    .disable_x_mesh()
+                    .disable_y_mesh()
+                    .draw()
+                    .map_err(|e| e.to_string())?;
             }
             for (name, color, ys) in series {
-                let s =
-                    chart.draw_series(LineSeries::new(t_ns.iter().copied().zip(ys), color.stroke_width(2))).map_err(|e| e.to_string())?;
+                let s = chart
+                    .draw_series(LineSeries::new(
+                        t_ns.iter().copied().zip(ys),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(|e| e.to_string())?;
                 if text {
-                    s.label(name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    s.label(name).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
                 }
             }
             if text {
@@ -284,7 +355,9 @@ pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
 fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
     use image::ImageEncoder;
     let mut out = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut out).write_image(rgb, w, h, image::ColorType::Rgb8).map_err(|e| e.to_string())?;
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(rgb, w, h, image::ColorType::Rgb8)
+        .map_err(|e| e.to_string())?;
     Ok(out)
 }
 
@@ -332,13 +405,20 @@ mod tests {
 
     #[test]
     fn vtp_lists_points_and_bonds() {
-        let pos = vec![Vec3::zeros(), Vec3::new(2.0, 0.0, 0.0), Vec3::new(4.0, 0.0, 0.0)];
+        let pos = vec![
+            Vec3::zeros(),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(4.0, 0.0, 0.0),
+        ];
         let z = vec![Vec3::zeros(); 3];
         let s = vtp(&pos, &[1.0; 3], &z, &z, &[[0, 1]]);
         assert!(s.contains("NumberOfPoints=\"3\""));
         assert!(s.contains("NumberOfLines=\"1\""));
         assert!(s.contains("Name=\"bonded\" format=\"ascii\">\n1\n1\n0\n"));
-        let p = pvd(&[Snapshot { t: 0.0, file: "vtk/a.vtp".into() }]);
+        let p = pvd(&[Snapshot {
+            t: 0.0,
+            file: "vtk/a.vtp".into(),
+        }]);
         assert!(p.contains("file=\"vtk/a.vtp\""));
     }
 }

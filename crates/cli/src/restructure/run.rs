@@ -46,18 +46,41 @@ fn load_aggregate(cfg: &Config) -> Result<Start, CliError> {
                 },
                 primary_radius: cfg.particle.radius,
             };
-            let agg = analysis::io::read_aggregate(path, &opts).map_err(|e| CliError::usage(format!("cannot read the aggregate: {e}")))?;
-            let detail = format!("{} ({}, {} spheres)", path.display(), agg.detected, agg.positions.len());
-            Ok(Start { pos: agg.positions, radii: agg.radii, source: Source { kind: "file".into(), detail } })
+            let agg = analysis::io::read_aggregate(path, &opts)
+                .map_err(|e| CliError::usage(format!("cannot read the aggregate: {e}")))?;
+            let detail = format!(
+                "{} ({}, {} spheres)",
+                path.display(),
+                agg.detected,
+                agg.positions.len()
+            );
+            Ok(Start {
+                pos: agg.positions,
+                radii: agg.radii,
+                source: Source {
+                    kind: "file".into(),
+                    detail,
+                },
+            })
         }
         None => {
-            let params = fractal_gen::Params::new(a.n, a.df, a.kf).with_seed(cfg.restructuring.seed).with_radius(cfg.particle.radius);
-            let agg = fractal_gen::generate(&params).map_err(|e| CliError::usage(format!("cannot generate the aggregate: {e}")))?;
+            let params = fractal_gen::Params::new(a.n, a.df, a.kf)
+                .with_seed(cfg.restructuring.seed)
+                .with_radius(cfg.particle.radius);
+            let agg = fractal_gen::generate(&params)
+                .map_err(|e| CliError::usage(format!("cannot generate the aggregate: {e}")))?;
             let detail = format!(
                 "fractal-gen N = {}, Df = {}, kf = {}, r = {:e} m, seed {}",
                 a.n, a.df, a.kf, cfg.particle.radius, cfg.restructuring.seed
             );
-            Ok(Start { pos: agg.positions, radii: agg.radii, source: Source { kind: "generated".into(), detail } })
+            Ok(Start {
+                pos: agg.positions,
+                radii: agg.radii,
+                source: Source {
+                    kind: "generated".into(),
+                    detail,
+                },
+            })
         }
     }
 }
@@ -85,8 +108,18 @@ fn build_models(cfg: &Config, with_bonds: bool) -> Result<Vec<Box<dyn PairModel>
 
 fn build_scene(cfg: &Config, bonds: BondList, p: &Particles) -> Result<Scene, CliError> {
     let models = build_models(cfg, !bonds.is_empty())?;
-    Scene::new(models, bonds, cfg.neighbor_list.verlet_radius, cfg.neighbor_list.update_period, p)
-        .map_err(|e| CliError::usage(format!("cannot build the scene: {e} (neighbor_list.verlet_radius)")))
+    Scene::new(
+        models,
+        bonds,
+        cfg.neighbor_list.verlet_radius,
+        cfg.neighbor_list.update_period,
+        p,
+    )
+    .map_err(|e| {
+        CliError::usage(format!(
+            "cannot build the scene: {e} (neighbor_list.verlet_radius)"
+        ))
+    })
 }
 
 /// Critical time step of velocity Verlet for the stiffest spring alone
@@ -108,11 +141,17 @@ fn spring_critical_dt(scene: &Scene, p: &Particles) -> f64 {
 /// tests for the known limits omega dt = 2 and lambda dt = 1).
 fn verlet_stable(w: f64, h: f64) -> bool {
     let w2 = w * w;
-    let m = [[1.0, 1.0, 0.5], [-0.5 * w2, 1.0 - 0.5 * (w2 + h), 0.5 - 0.25 * w2 - 0.5 * h], [-w2, -w2 - h, -0.5 * w2 - h]];
+    let m = [
+        [1.0, 1.0, 0.5],
+        [-0.5 * w2, 1.0 - 0.5 * (w2 + h), 0.5 - 0.25 * w2 - 0.5 * h],
+        [-w2, -w2 - h, -0.5 * w2 - h],
+    ];
     let tr = m[0][0] + m[1][1] + m[2][2];
-    let minors =
-        (m[0][0] * m[1][1] - m[0][1] * m[1][0]) + (m[0][0] * m[2][2] - m[0][2] * m[2][0]) + (m[1][1] * m[2][2] - m[1][2] * m[2][1]);
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    let minors = (m[0][0] * m[1][1] - m[0][1] * m[1][0])
+        + (m[0][0] * m[2][2] - m[0][2] * m[2][0])
+        + (m[1][1] * m[2][2] - m[1][2] * m[2][1]);
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
     // p(z) = z^3 + a2 z^2 + a1 z + a0
     let (a2, a1, a0) = (-tr, minors, -det);
@@ -121,7 +160,10 @@ fn verlet_stable(w: f64, h: f64) -> bool {
     // Non-strict with a rounding tolerance: undamped springs put the
     // eigenvalues on the unit circle, which is bounded (stable).
     let eps = 1e-12;
-    p1 > -eps && pm1 < eps && a0.abs() <= 1.0 + eps && (a0 * a0 - 1.0).abs() >= (a0 * a2 - a1).abs() - eps
+    p1 > -eps
+        && pm1 < eps
+        && a0.abs() <= 1.0 + eps
+        && (a0 * a0 - 1.0).abs() >= (a0 * a2 - a1).abs() - eps
 }
 
 /// Largest stable dt for one spring-dashpot of angular frequency `omega`
@@ -165,7 +207,10 @@ fn network_factor(n: usize, edges: &[[u32; 2]]) -> f64 {
         deg[i as usize] += 1;
         deg[j as usize] += 1;
     }
-    edges.iter().map(|&[i, j]| (deg[i as usize] + deg[j as usize]) as f64 / 2.0).fold(0.0, f64::max)
+    edges
+        .iter()
+        .map(|&[i, j]| (deg[i as usize] + deg[j as usize]) as f64 / 2.0)
+        .fold(0.0, f64::max)
 }
 
 /// Critical time step with the dashpots and the network included. For each
@@ -191,12 +236,30 @@ fn critical_dt_for(cfg: &Config, fc: f64, fb: f64, p: &Particles) -> f64 {
     }
     let (f, b) = (&cfg.friction, &cfg.bond);
     let dofs = [
-        (fc * f.k_n + fb * b.k_n, fc * f.gamma_n + fb * b.gamma_n, s_n),
-        (fc * f.k_t + fb * b.k_t, fc * f.gamma_t + fb * b.gamma_t, s_t),
-        (fc * f.k_r + fb * b.k_r, fc * f.gamma_r + fb * b.gamma_r, s_r),
-        (fc * f.k_o + fb * b.k_o, fc * f.gamma_o + fb * b.gamma_o, s_r),
+        (
+            fc * f.k_n + fb * b.k_n,
+            fc * f.gamma_n + fb * b.gamma_n,
+            s_n,
+        ),
+        (
+            fc * f.k_t + fb * b.k_t,
+            fc * f.gamma_t + fb * b.gamma_t,
+            s_t,
+        ),
+        (
+            fc * f.k_r + fb * b.k_r,
+            fc * f.gamma_r + fb * b.gamma_r,
+            s_r,
+        ),
+        (
+            fc * f.k_o + fb * b.k_o,
+            fc * f.gamma_o + fb * b.gamma_o,
+            s_r,
+        ),
     ];
-    dofs.iter().map(|&(k, g, s)| oscillator_critical_dt((k * s).sqrt(), g * s)).fold(f64::INFINITY, f64::min)
+    dofs.iter()
+        .map(|&(k, g, s)| oscillator_critical_dt((k * s).sqrt(), g * s))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// `x` rounded down to two significant digits (a safe value to suggest).
@@ -267,7 +330,9 @@ impl Stop {
         match self {
             Stop::Duration => format!("the configured duration ({total} steps) was reached"),
             Stop::Steady(m) => m.clone(),
-            Stop::MaxSteps => "--max-steps reached: the run is paused; continue it with --resume".to_string(),
+            Stop::MaxSteps => {
+                "--max-steps reached: the run is paused; continue it with --resume".to_string()
+            }
             Stop::Guard(m) => m.clone(),
         }
     }
@@ -296,8 +361,9 @@ impl Sim {
     }
 
     fn morph(&self) -> Result<Morph, CliError> {
-        outputs::morphology(&self.p.pos, &self.p.radius, self.cfg.analysis.neighbor_gap)
-            .map_err(|e| CliError::runtime(format!("morphology at step {}: {e}", self.scene.state.step)))
+        outputs::morphology(&self.p.pos, &self.p.radius, self.cfg.analysis.neighbor_gap).map_err(
+            |e| CliError::runtime(format!("morphology at step {}: {e}", self.scene.state.step)),
+        )
     }
 
     fn row(&self, morph: Morph) -> Row {
@@ -337,7 +403,10 @@ impl Sim {
 
     /// The runtime guard: finite values, speeds and overlaps within bounds.
     fn guard(&mut self) -> Result<(), String> {
-        let (step, t) = (self.scene.state.step, self.scene.state.step as f64 * self.dt());
+        let (step, t) = (
+            self.scene.state.step,
+            self.scene.state.step as f64 * self.dt(),
+        );
         if let Err(e) = self.scene.check_finite(&self.p) {
             return Err(format!("guard: {e}; {}", self.likely_cause()));
         }
@@ -363,7 +432,11 @@ impl Sim {
                 self.likely_cause()
             ));
         }
-        let (frac, i, j, ov) = max_overlap(&self.p.pos, &self.p.radius, &self.scene.state.neighbors.pairs);
+        let (frac, i, j, ov) = max_overlap(
+            &self.p.pos,
+            &self.p.radius,
+            &self.scene.state.neighbors.pairs,
+        );
         if frac > g.max_overlap {
             return Err(format!(
                 "guard: particles {i} and {j} overlap by {ov:e} m ({frac:.3} of the smaller radius) at step {step} (t = {t:e} s), \
@@ -395,15 +468,31 @@ impl Sim {
 
     fn snapshot(&mut self) -> Result<(), CliError> {
         let step = self.scene.state.step;
-        if self.prog.snapshots.last().is_some_and(|s| s.file.contains(&format!("{step:010}"))) {
+        if self
+            .prog
+            .snapshots
+            .last()
+            .is_some_and(|s| s.file.contains(&format!("{step:010}")))
+        {
             return Ok(());
         }
-        std::fs::create_dir_all(self.out.join("vtk"))
-            .map_err(|e| CliError::runtime(format!("cannot create {}/vtk: {e}", self.out.display())))?;
+        std::fs::create_dir_all(self.out.join("vtk")).map_err(|e| {
+            CliError::runtime(format!("cannot create {}/vtk: {e}", self.out.display()))
+        })?;
         let file = format!("vtk/step_{step:010}.vtp");
-        let text = outputs::vtp(&self.p.pos, &self.p.radius, &self.p.vel, &self.p.omega, &self.scene.state.bonds.pairs);
-        write_atomic(&self.out.join(&file), text.as_bytes()).map_err(|e| CliError::runtime(e.to_string()))?;
-        self.prog.snapshots.push(Snapshot { t: step as f64 * self.dt(), file });
+        let text = outputs::vtp(
+            &self.p.pos,
+            &self.p.radius,
+            &self.p.vel,
+            &self.p.omega,
+            &self.scene.state.bonds.pairs,
+        );
+        write_atomic(&self.out.join(&file), text.as_bytes())
+            .map_err(|e| CliError::runtime(e.to_string()))?;
+        self.prog.snapshots.push(Snapshot {
+            t: step as f64 * self.dt(),
+            file,
+        });
         let index = outputs::pvd(&self.prog.snapshots);
         self.write("restructure.pvd", index.as_bytes())
     }
@@ -411,7 +500,12 @@ impl Sim {
     fn checkpoint(&mut self, wall_now: f64) -> Result<(), CliError> {
         let mut prog = self.prog.clone();
         prog.wall_seconds = wall_now;
-        let ck = Checkpoint { config_toml: self.cfg.to_toml(), particles: self.p.clone(), scene: self.scene.state.clone(), progress: prog };
+        let ck = Checkpoint {
+            config_toml: self.cfg.to_toml(),
+            particles: self.p.clone(),
+            scene: self.scene.state.clone(),
+            progress: prog,
+        };
         let bytes = checkpoint::encode(&ck).map_err(CliError::runtime)?;
         self.write(checkpoint::FILE, &bytes)
     }
@@ -427,7 +521,9 @@ impl Sim {
         let m = self.morph()?;
         let row = self.row(m);
         self.prog.rows.push(row);
-        while self.prog.next_sample <= samples && sample_step(self.prog.next_sample, samples, self.total) <= step {
+        while self.prog.next_sample <= samples
+            && sample_step(self.prog.next_sample, samples, self.total) <= step
+        {
             self.prog.next_sample += 1;
         }
         Ok(self.steady_check())
@@ -445,7 +541,11 @@ impl Sim {
             return None;
         }
         let spread = |f: fn(&Row) -> f64| {
-            let (lo, hi) = win.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(f(r)), b.max(f(r))));
+            let (lo, hi) = win
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+                    (a.min(f(r)), b.max(f(r)))
+                });
             hi - lo
         };
         let dc = spread(|r| r.morph.coordination_number);
@@ -462,7 +562,12 @@ impl Sim {
     /// Step until a stop condition; observers run after each step.
     // `u64::is_multiple_of` needs Rust 1.87; the workspace supports 1.85.
     #[allow(unknown_lints, clippy::manual_is_multiple_of)]
-    fn advance(&mut self, opts: &RunOptions, wall0: Instant, bar: &indicatif::ProgressBar) -> Result<(Stop, u64), CliError> {
+    fn advance(
+        &mut self,
+        opts: &RunOptions,
+        wall0: Instant,
+        bar: &indicatif::ProgressBar,
+    ) -> Result<(Stop, u64), CliError> {
         let start_step = self.scene.state.step;
         let c = self.cfg.output.clone();
         let every = self.cfg.guard.every;
@@ -476,13 +581,21 @@ impl Sim {
                     return Ok((Stop::MaxSteps, self.scene.state.step - start_step));
                 }
             }
-            self.integ.step(&mut self.p, &mut self.scene, dt).map_err(|e| CliError::runtime(e.to_string()))?;
+            self.integ
+                .step(&mut self.p, &mut self.scene, dt)
+                .map_err(|e| CliError::runtime(e.to_string()))?;
             let step = self.scene.state.step;
             let k = self.prog.next_sample;
             let sample_due = k <= c.samples && sample_step(k, c.samples, self.total) == step;
             let vtk_due = c.vtk_every > 0 && (step % c.vtk_every == 0 || step == self.total);
             let ck_due = c.checkpoint_every > 0 && step % c.checkpoint_every == 0;
-            if !self.quick_ok() || step % every == 0 || sample_due || vtk_due || ck_due || step == self.total {
+            if !self.quick_ok()
+                || step % every == 0
+                || sample_due
+                || vtk_due
+                || ck_due
+                || step == self.total
+            {
                 if let Err(msg) = self.guard() {
                     return Ok((Stop::Guard(msg), step - start_step));
                 }
@@ -510,11 +623,22 @@ impl Sim {
     }
 
     /// Write the outputs of a stopped run; for a guard stop, the last good state.
-    fn finish(&mut self, stop: &Stop, steps_now: u64, wall_now: f64, wall_total: f64) -> Result<Morph, CliError> {
+    fn finish(
+        &mut self,
+        stop: &Stop,
+        steps_now: u64,
+        wall_now: f64,
+        wall_total: f64,
+    ) -> Result<Morph, CliError> {
         let step = self.scene.state.step;
         let guard = matches!(stop, Stop::Guard(_));
         let final_morph = if guard {
-            outputs::morphology(&self.last_good.pos, &self.last_good.radius, self.cfg.analysis.neighbor_gap).map_err(CliError::runtime)?
+            outputs::morphology(
+                &self.last_good.pos,
+                &self.last_good.radius,
+                self.cfg.analysis.neighbor_gap,
+            )
+            .map_err(CliError::runtime)?
         } else {
             // A pause between samples adds no row: the resumed run keeps the schedule.
             self.morph()?
@@ -525,7 +649,13 @@ impl Sim {
             let csv = analysis::io::write_csv(&self.last_good.pos, &self.last_good.radius);
             self.write("last_good.csv", csv.as_bytes())?;
             let bonds = self.scene.state.bonds.pairs.clone();
-            let vtp = outputs::vtp(&self.last_good.pos, &self.last_good.radius, &self.last_good.vel, &self.last_good.omega, &bonds);
+            let vtp = outputs::vtp(
+                &self.last_good.pos,
+                &self.last_good.radius,
+                &self.last_good.vel,
+                &self.last_good.omega,
+                &bonds,
+            );
             self.write("last_good.vtp", vtp.as_bytes())?;
         } else {
             let csv = analysis::io::write_csv(&self.p.pos, &self.p.radius);
@@ -539,11 +669,17 @@ impl Sim {
             self.checkpoint(wall_total)?;
         }
         if self.cfg.output.plot && !self.prog.rows.is_empty() {
-            let png = outputs::plot_png(&self.prog.rows, true).map_err(|e| CliError::runtime(format!("cannot draw the plot: {e}")))?;
+            let png = outputs::plot_png(&self.prog.rows, true)
+                .map_err(|e| CliError::runtime(format!("cannot draw the plot: {e}")))?;
             self.write("plot.png", &png)?;
         }
-        let parameters: serde_json::Value = serde_json::to_value(&self.cfg).map_err(|e| CliError::runtime(e.to_string()))?;
-        let (stop_step, stop_time) = if guard { (self.last_good_step, self.last_good_time) } else { (step, step as f64 * self.dt()) };
+        let parameters: serde_json::Value =
+            serde_json::to_value(&self.cfg).map_err(|e| CliError::runtime(e.to_string()))?;
+        let (stop_step, stop_time) = if guard {
+            (self.last_good_step, self.last_good_time)
+        } else {
+            (step, step as f64 * self.dt())
+        };
         let summary = serde_json::json!({
             "scene": "restructure",
             "steps": step,
@@ -569,7 +705,9 @@ impl Sim {
             "final": final_morph,
             "parameters": parameters,
         });
-        let text = serde_json::to_string_pretty(&summary).map_err(|e| CliError::runtime(e.to_string()))? + "\n";
+        let text = serde_json::to_string_pretty(&summary)
+            .map_err(|e| CliError::runtime(e.to_string()))?
+            + "\n";
         self.write("summary.json", text.as_bytes())?;
         Ok(final_morph)
     }
@@ -580,8 +718,14 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     let st = load_aggregate(&cfg)?;
     let p = Particles::new(st.pos, st.radii, cfg.particle.density, cfg.particle.inertia)
         .map_err(|e| CliError::usage(format!("invalid aggregate: {e}")))?;
-    let rule = NeckRule { fraction: cfg.restructuring.necking, d_crit: cfg.bond.d_crit, acyclic: cfg.bond.acyclic, seed: cfg.neck_seed() };
-    let (necks, candidates) = select_necks(&p.pos, &p.radius, &rule).map_err(|e| CliError::usage(format!("invalid parameter {e}")))?;
+    let rule = NeckRule {
+        fraction: cfg.restructuring.necking,
+        d_crit: cfg.bond.d_crit,
+        acyclic: cfg.bond.acyclic,
+        seed: cfg.neck_seed(),
+    };
+    let (necks, candidates) = select_necks(&p.pos, &p.radius, &rule)
+        .map_err(|e| CliError::usage(format!("invalid parameter {e}")))?;
     let bonds = BondList::from_pairs(&necks, &p.pos).map_err(|e| CliError::usage(e.to_string()))?;
     let dt_crit = critical_dt(&cfg, &bonds.pairs, &p);
     let scene = build_scene(&cfg, bonds, &p)?;
@@ -609,7 +753,8 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
             cfg.guard.max_overlap
         )));
     }
-    std::fs::create_dir_all(out).map_err(|e| CliError::usage(format!("cannot create {}: {e}", out.display())))?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| CliError::usage(format!("cannot create {}: {e}", out.display())))?;
     let initial = outputs::morphology(&p.pos, &p.radius, cfg.analysis.neighbor_gap)
         .map_err(|e| CliError::usage(format!("invalid aggregate: {e}")))?;
     let prog = Progress {
@@ -645,7 +790,9 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     sim.scene.ensure_forces(&mut sim.p);
     let row = sim.row(initial);
     sim.prog.rows.push(row);
-    while sim.prog.next_sample <= sim.cfg.output.samples && sample_step(sim.prog.next_sample, sim.cfg.output.samples, total) == 0 {
+    while sim.prog.next_sample <= sim.cfg.output.samples
+        && sample_step(sim.prog.next_sample, sim.cfg.output.samples, total) == 0
+    {
         sim.prog.next_sample += 1;
     }
     if sim.cfg.output.vtk_every > 0 {
@@ -664,13 +811,21 @@ fn contact_models_pairs(p: &Particles) -> Vec<[u32; 2]> {
 /// Continue the run saved in `dir`.
 pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliError> {
     let name = dir.join(checkpoint::FILE);
-    let cfg: Config = toml::from_str(&ck.config_toml)
-        .map_err(|e| CliError::usage(format!("{}: configuration inside the checkpoint is invalid: {e}", name.display())))?;
-    let cfg = cfg.resolve().map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
+    let cfg: Config = toml::from_str(&ck.config_toml).map_err(|e| {
+        CliError::usage(format!(
+            "{}: configuration inside the checkpoint is invalid: {e}",
+            name.display()
+        ))
+    })?;
+    let cfg = cfg
+        .resolve()
+        .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
     let p = ck.particles;
     let mut scene = build_scene(&cfg, ck.scene.bonds.clone(), &p)?;
     let dt_crit = critical_dt(&cfg, &ck.scene.bonds.pairs, &p);
-    scene.restore(ck.scene).map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
+    scene
+        .restore(ck.scene)
+        .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
     let total = cfg.total_steps();
     eprintln!(
         "restructure: resuming {} at step {} of {} (t = {:e} s), dt = {:e} s, critical dt = {:e} s",
@@ -681,9 +836,18 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         cfg.restructuring.dt,
         dt_crit
     );
-    check_dt(cfg.restructuring.dt, dt_crit, opts.force || ck.progress.forced)?;
+    check_dt(
+        cfg.restructuring.dt,
+        dt_crit,
+        opts.force || ck.progress.forced,
+    )?;
     if scene.state.step >= total {
-        return Err(CliError::usage(format!("{}: the run is already complete ({} of {} steps)", dir.display(), scene.state.step, total)));
+        return Err(CliError::usage(format!(
+            "{}: the run is already complete ({} of {} steps)",
+            dir.display(),
+            scene.state.step,
+            total
+        )));
     }
     let sim = Sim {
         last_good: p.clone(),
@@ -704,11 +868,16 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
 
 fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
     let bar = if opts.progress {
-        let b = indicatif::ProgressBar::with_draw_target(Some(sim.total), indicatif::ProgressDrawTarget::stderr());
+        let b = indicatif::ProgressBar::with_draw_target(
+            Some(sim.total),
+            indicatif::ProgressDrawTarget::stderr(),
+        );
         b.set_style(
-            indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} steps, {per_sec}, ETA {eta}")
-                .expect("valid progress template")
-                .progress_chars("=> "),
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{wide_bar}] {pos}/{len} steps, {per_sec}, ETA {eta}",
+            )
+            .expect("valid progress template")
+            .progress_chars("=> "),
         );
         b.set_position(sim.scene.state.step);
         b.reset_eta();
@@ -724,7 +893,11 @@ fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
     let fin = sim.finish(&stop, steps_now, wall_now, wall_total)?;
     let i = sim.prog.initial;
     let step = sim.scene.state.step;
-    let sps = if wall_now > 0.0 { steps_now as f64 / wall_now } else { 0.0 };
+    let sps = if wall_now > 0.0 {
+        steps_now as f64 / wall_now
+    } else {
+        0.0
+    };
     let files = sim.written.join(", ");
     match &stop {
         Stop::Guard(msg) => Err(CliError::runtime(format!(
@@ -783,7 +956,10 @@ mod tests {
     fn critical_dt_of_the_paper_scene_admits_the_paper_dt() {
         let cfg = Config::default();
         let p = Particles::new(
-            vec![dem_core::Vec3::zeros(), dem_core::Vec3::new(28e-9, 0.0, 0.0)],
+            vec![
+                dem_core::Vec3::zeros(),
+                dem_core::Vec3::new(28e-9, 0.0, 0.0),
+            ],
             vec![14e-9; 2],
             1700.0,
             dem_core::Inertia::Solid,
@@ -794,7 +970,10 @@ mod tests {
         let springs = spring_critical_dt(&scene, &p);
         let with_bonds = critical_dt(&cfg, &[[0, 1]], &p);
         let without = critical_dt(&cfg, &[], &p);
-        assert!(with_bonds > cfg.restructuring.dt && with_bonds <= springs, "{with_bonds:e} vs {springs:e}");
+        assert!(
+            with_bonds > cfg.restructuring.dt && with_bonds <= springs,
+            "{with_bonds:e} vs {springs:e}"
+        );
         assert!(without > with_bonds && without < 2e-12, "{without:e}");
         assert!(check_dt(1e-9, with_bonds, false).is_err());
         assert!(floor2(1.954781e-14) <= 1.954781e-14 && floor2(1.954781e-14) >= 1.9e-14);
@@ -810,7 +989,9 @@ mod tests {
         // Damping only lowers the limit, and the limit is a threshold in dt.
         let d = oscillator_critical_dt(1.0, 3.0);
         assert!(d < 1.0 / 3.0 + 1e-9);
-        assert!(verlet_stable(0.99 * d, 3.0 * 0.99 * d) && !verlet_stable(1.01 * d, 3.0 * 1.01 * d));
+        assert!(
+            verlet_stable(0.99 * d, 3.0 * 0.99 * d) && !verlet_stable(1.01 * d, 3.0 * 1.01 * d)
+        );
     }
 
     #[test]
@@ -819,7 +1000,10 @@ mod tests {
         let cfg = Config::default();
         let mk = || {
             let mut p = Particles::new(
-                vec![dem_core::Vec3::zeros(), dem_core::Vec3::new(28e-9, 0.0, 0.0)],
+                vec![
+                    dem_core::Vec3::zeros(),
+                    dem_core::Vec3::new(28e-9, 0.0, 0.0),
+                ],
                 vec![14e-9; 2],
                 1700.0,
                 dem_core::Inertia::Solid,
@@ -840,7 +1024,9 @@ mod tests {
             let (mut p, mut scene) = mk();
             let mut ok = true;
             for _ in 0..2000 {
-                VelocityVerlet.step(&mut p, &mut scene, factor * dc).unwrap();
+                VelocityVerlet
+                    .step(&mut p, &mut scene, factor * dc)
+                    .unwrap();
                 if p.vel[1].norm().is_nan() || p.vel[1].norm() >= 10.0 {
                     ok = false;
                     break;
