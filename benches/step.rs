@@ -5,76 +5,11 @@
 //!
 //! Run: `cargo bench --bench step`. Results in docs/PERFORMANCE.md.
 
-use contact_models::*;
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use dem_core::{BondList, Inertia, Integrator, PairModel, Particles, Scene, Vec3, VelocityVerlet};
+use common::{build, tiled};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use dem_core::{Integrator, VelocityVerlet};
 
-const R: f64 = 14e-9;
-
-fn aggregate() -> (Vec<Vec3>, Vec<f64>) {
-    let a = fractal_gen::generate(
-        &fractal_gen::Params::new(150, 1.8, 1.4)
-            .with_seed(1)
-            .with_radius(R),
-    )
-    .expect("generator");
-    (a.positions.clone(), a.radii.clone())
-}
-
-/// `copies` copies of the aggregate on a cubic lattice, far enough apart not to interact.
-fn tiled(copies: usize) -> (Vec<Vec3>, Vec<f64>) {
-    let (pos, rad) = aggregate();
-    let ext = pos.iter().map(|p| p.amax()).fold(0.0, f64::max) * 2.0 + 200e-9;
-    let side = (copies as f64).cbrt().ceil() as usize;
-    let (mut p, mut r) = (Vec::new(), Vec::new());
-    for c in 0..copies {
-        let off = Vec3::new(
-            (c % side) as f64,
-            ((c / side) % side) as f64,
-            (c / (side * side)) as f64,
-        ) * ext;
-        p.extend(pos.iter().map(|x| x + off));
-        r.extend_from_slice(&rad);
-    }
-    (p, r)
-}
-
-fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool) -> (Particles, Scene) {
-    let p = Particles::new(pos, rad, 1700.0, Inertia::Solid).unwrap();
-    let (necks, _) = select_necks(
-        &p.pos,
-        &p.radius,
-        &NeckRule {
-            fraction: 0.7,
-            d_crit: 1e-9,
-            acyclic: false,
-            seed: 1,
-        },
-    )
-    .unwrap();
-    let bonds = BondList::from_pairs(&necks, &p.pos).unwrap();
-    let mut models: Vec<Box<dyn PairModel>> = vec![
-        Box::new(ElasticBond::new(BondParams::default()).unwrap()),
-        Box::new(LudingFriction::new(FrictionParams::default()).unwrap()),
-        Box::new(Hamaker::new(VdwParams::default()).unwrap()),
-    ];
-    let verlet = if capillary {
-        models.push(Box::new(
-            Capillary::new(CapillaryParams::default()).unwrap(),
-        ));
-        70e-9
-    } else {
-        42e-9
-    };
-    let mut sc = Scene::new(models, bonds, verlet, 20, &p).unwrap();
-    let mut p = p;
-    // Warm up so contacts, history and the neighbour list are in steady use.
-    let mut vv = VelocityVerlet;
-    for _ in 0..2000 {
-        vv.step(&mut p, &mut sc, 5e-15).unwrap();
-    }
-    (p, sc)
-}
+mod common;
 
 fn bench_steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("step");
@@ -103,7 +38,6 @@ fn bench_steps(c: &mut Criterion) {
         );
     }
     g.finish();
-    let _ = BatchSize::SmallInput;
 }
 
 criterion_group!(benches, bench_steps);

@@ -1,6 +1,6 @@
 //! Elastic bond (sintered neck), paper section 2.1.2, Eqs. 3-12.
 
-use crate::kernels::{apply_pair, kinematics, rotate_spring};
+use crate::kernels::{apply_pair, pair_kinematics, rotate_spring, spring_energy};
 use crate::{check, ParamError};
 use dem_core::{
     ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
@@ -129,24 +129,8 @@ impl PairModel for ElasticBond {
         for g in &b.pairs {
             let (i, j) = (g.i as usize, g.j as usize);
             let n = &g.n;
-            let k = kinematics(
-                n,
-                g.gap,
-                p.radius[i],
-                p.radius[j],
-                &p.vel[i],
-                &p.vel[j],
-                &p.omega[i],
-                &p.omega[j],
-            );
-            // Dashpots see the integrator's predicted end-of-step velocities.
-            let kd = k.with_velocities(
-                n,
-                &p.vel_damp[i],
-                &p.vel_damp[j],
-                &p.omega_damp[i],
-                &p.omega_damp[j],
-            );
+            // Springs advance with the drift velocities, dashpots see the predicted ones.
+            let (k, kd) = pair_kinematics(p, g);
             let h = hist.record(g.slot, BOND_HISTORY);
             // Normal: stretch from rest length; positive force pulls i toward j.
             let vn = kd.normal_rate(n);
@@ -180,10 +164,7 @@ impl PairModel for ElasticBond {
             .map(|g| {
                 let h = hist.record(g.slot, BOND_HISTORY);
                 let s = g.dist - g.rest;
-                0.5 * (c.k_n * s * s
-                    + c.k_t * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
-                    + c.k_r * (h[3] * h[3] + h[4] * h[4] + h[5] * h[5])
-                    + c.k_o * h[6] * h[6])
+                0.5 * c.k_n * s * s + spring_energy(c.k_t, c.k_r, c.k_o, h)
             })
             .sum()
     }

@@ -1,7 +1,8 @@
 //! Frictional (non-bonded) contact after Luding (2008), paper section 2.1.3, Eqs. 13-17.
 
 use crate::kernels::{
-    apply_pair, coulomb_spring, coulomb_spring_scalar, kinematics, rotate_spring,
+    apply_pair, coulomb_spring, coulomb_spring_scalar, pair_kinematics, rotate_spring,
+    spring_energy,
 };
 use crate::{check, ParamError};
 use dem_core::{
@@ -170,9 +171,7 @@ impl PairModel for LudingFriction {
     }
     fn history_energy(&self, h: &[f64]) -> f64 {
         let c = &self.p;
-        0.5 * (c.k_t * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
-            + c.k_r * (h[3] * h[3] + h[4] * h[4] + h[5] * h[5])
-            + c.k_o * h[6] * h[6])
+        spring_energy(c.k_t, c.k_r, c.k_o, h)
     }
     fn stiffness(&self) -> Stiffness {
         Stiffness {
@@ -199,23 +198,8 @@ impl PairModel for LudingFriction {
             }
             let (i, j) = (g.i as usize, g.j as usize);
             let n = &g.n;
-            let k = kinematics(
-                n,
-                g.gap,
-                p.radius[i],
-                p.radius[j],
-                &p.vel[i],
-                &p.vel[j],
-                &p.omega[i],
-                &p.omega[j],
-            );
-            let kd = k.with_velocities(
-                n,
-                &p.vel_damp[i],
-                &p.vel_damp[j],
-                &p.omega_damp[i],
-                &p.omega_damp[j],
-            );
+            // Springs advance with the drift velocities, dashpots see the predicted ones.
+            let (k, kd) = pair_kinematics(p, g);
             let h = hist.record(g.slot, FRICTION_HISTORY);
             // Normal: repulsive spring-dashpot on the overlap, never attractive.
             let ov = -g.gap;

@@ -1,7 +1,7 @@
 //! Pure force laws and spring mechanics shared by the models (paper
 //! section 2.1). Scalars and vectors in, forces out; no storage.
 
-use dem_core::{ForceAccum, Vec3};
+use dem_core::{ForceAccum, PairGeom, Particles, Vec3};
 
 /// Contact-point kinematics of a pair (Eqs. 4-11, with n from i to j).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,6 +49,32 @@ pub fn kinematics(
         v,
         w: w_j - w_i,
     }
+}
+
+/// Kinematics of a batch pair twice: with the drift velocities (they advance
+/// the springs, consistently with the positions) and with the integrator's
+/// predicted end-of-step velocities (the dashpots see those).
+#[inline]
+pub fn pair_kinematics(p: &Particles, g: &PairGeom) -> (Kinematics, Kinematics) {
+    let (i, j) = (g.i as usize, g.j as usize);
+    let k = kinematics(
+        &g.n,
+        g.gap,
+        p.radius[i],
+        p.radius[j],
+        &p.vel[i],
+        &p.vel[j],
+        &p.omega[i],
+        &p.omega[j],
+    );
+    let kd = k.with_velocities(
+        &g.n,
+        &p.vel_damp[i],
+        &p.vel_damp[j],
+        &p.omega_damp[i],
+        &p.omega_damp[j],
+    );
+    (k, kd)
 }
 
 impl Kinematics {
@@ -159,6 +185,15 @@ pub fn coulomb_spring_scalar(
         let f = limit_dynamic.copysign(f0);
         (f, (f - eta * rate) / k, true)
     }
+}
+
+/// Energy of the tangential (h[0..3]), rolling (h[3..6]) and torsion (h[6])
+/// springs of a history record, (1/2) k |xi|^2 each, J.
+#[inline]
+pub fn spring_energy(k_t: f64, k_r: f64, k_o: f64, h: &[f64]) -> f64 {
+    0.5 * (k_t * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
+        + k_r * (h[3] * h[3] + h[4] * h[4] + h[5] * h[5])
+        + k_o * h[6] * h[6])
 }
 
 /// Apply a pair's forces: `f` (force on i, at its centre for the normal part,

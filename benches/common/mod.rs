@@ -1,0 +1,72 @@
+//! Scenes shared by the step benchmark and the profiling example: a generated
+//! fractal aggregate (N = 150, Df 1.8, kf 1.4, seed 1, 70 % necked), tiled on a lattice.
+
+use contact_models::*;
+use dem_core::{BondList, Inertia, Integrator, PairModel, Particles, Scene, Vec3, VelocityVerlet};
+
+const R: f64 = 14e-9;
+
+pub fn aggregate() -> (Vec<Vec3>, Vec<f64>) {
+    let a = fractal_gen::generate(
+        &fractal_gen::Params::new(150, 1.8, 1.4)
+            .with_seed(1)
+            .with_radius(R),
+    )
+    .expect("generator");
+    (a.positions.clone(), a.radii.clone())
+}
+
+/// `copies` copies of the aggregate on a cubic lattice, far enough apart not to interact.
+pub fn tiled(copies: usize) -> (Vec<Vec3>, Vec<f64>) {
+    let (pos, rad) = aggregate();
+    let ext = pos.iter().map(|p| p.amax()).fold(0.0, f64::max) * 2.0 + 200e-9;
+    let side = (copies as f64).cbrt().ceil() as usize;
+    let (mut p, mut r) = (Vec::new(), Vec::new());
+    for c in 0..copies {
+        let off = Vec3::new(
+            (c % side) as f64,
+            ((c / side) % side) as f64,
+            (c / (side * side)) as f64,
+        ) * ext;
+        p.extend(pos.iter().map(|x| x + off));
+        r.extend_from_slice(&rad);
+    }
+    (p, r)
+}
+
+pub fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool) -> (Particles, Scene) {
+    let p = Particles::new(pos, rad, 1700.0, Inertia::Solid).unwrap();
+    let (necks, _) = select_necks(
+        &p.pos,
+        &p.radius,
+        &NeckRule {
+            fraction: 0.7,
+            d_crit: 1e-9,
+            acyclic: false,
+            seed: 1,
+        },
+    )
+    .unwrap();
+    let bonds = BondList::from_pairs(&necks, &p.pos).unwrap();
+    let mut models: Vec<Box<dyn PairModel>> = vec![
+        Box::new(ElasticBond::new(BondParams::default()).unwrap()),
+        Box::new(LudingFriction::new(FrictionParams::default()).unwrap()),
+        Box::new(Hamaker::new(VdwParams::default()).unwrap()),
+    ];
+    let verlet = if capillary {
+        models.push(Box::new(
+            Capillary::new(CapillaryParams::default()).unwrap(),
+        ));
+        70e-9
+    } else {
+        42e-9
+    };
+    let mut sc = Scene::new(models, bonds, verlet, 20, &p).unwrap();
+    let mut p = p;
+    // Warm up so contacts, history and the neighbour list are in steady use.
+    let mut vv = VelocityVerlet;
+    for _ in 0..2000 {
+        vv.step(&mut p, &mut sc, 5e-15).unwrap();
+    }
+    (p, sc)
+}
