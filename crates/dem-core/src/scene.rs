@@ -264,7 +264,12 @@ impl Scene {
             return;
         }
         let st = &mut self.state;
-        if st.neighbors.needs_rebuild(&p.pos) || st.pair_bonded.len() != st.neighbors.pairs.len() {
+        // Rebuild when due, or when the per-pair arrays do not match the list
+        // (a fresh scene or a restored state); the remap then re-keys the history.
+        if st.neighbors.needs_rebuild(&p.pos)
+            || st.pair_bonded.len() != st.neighbors.pairs.len()
+            || st.history.slot_of_pair.len() != st.neighbors.pairs.len()
+        {
             let old = std::mem::take(&mut st.neighbors.pairs);
             st.neighbors.build(&p.pos);
             if st.history.slot_of_pair.len() != old.len() {
@@ -359,14 +364,6 @@ impl Scene {
     /// dashpot work of the step by `rule`. Rebuilds the neighbour list when needed.
     pub fn compute_forces(&mut self, p: &mut Particles, dt: f64, rule: Quadrature) {
         self.maybe_rebuild(p);
-        if self.has_neighbor_models
-            && self.state.history.slot_of_pair.len() != self.state.neighbors.pairs.len()
-        {
-            self.state
-                .history
-                .slot_of_pair
-                .resize(self.state.neighbors.pairs.len(), NONE);
-        }
         self.fill_batches(p);
         self.accum.reset(p.len());
         self.accum.radial.clear();
