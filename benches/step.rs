@@ -1,11 +1,12 @@
 //! One full integration step of fractal aggregates (issue 2 performance):
 //! N = 150 with the restructuring set (bond + friction + van der Waals +
 //! capillary, Verlet radius 70 nm) and with bond + friction + van der Waals
-//! (Verlet radius 42 nm), and N = 1,500 and 15,000 as tiled copies.
+//! (Verlet radius 42 nm), the compacted end state of a 0 %-neck restructuring
+//! run, and N = 1,500 and 15,000 as tiled copies.
 //!
 //! Run: `cargo bench --bench step`. Results in docs/PERFORMANCE.md.
 
-use common::{build, tiled};
+use common::{build, compacted, tiled};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dem_core::{Integrator, VelocityVerlet};
 
@@ -16,11 +17,18 @@ fn bench_steps(c: &mut Criterion) {
     for &(name, copies, capillary) in &[
         ("n150_restructuring_set", 1usize, true),
         ("n150_bond_friction_vdw", 1, false),
+        ("n150_compacted_no_necks", 0, true),
         ("n1500_restructuring_set", 10, true),
         ("n15000_restructuring_set", 100, true),
     ] {
-        let (pos, rad) = tiled(copies);
-        let (mut p, mut sc) = build(pos, rad, capillary);
+        // copies = 0: the compacted aggregate without necks.
+        let (mut p, mut sc) = if copies == 0 {
+            let (pos, rad) = compacted();
+            build(pos, rad, capillary, 0.0)
+        } else {
+            let (pos, rad) = tiled(copies);
+            build(pos, rad, capillary, 0.7)
+        };
         g.throughput(Throughput::Elements(p.len() as u64));
         if copies >= 100 {
             g.sample_size(20);

@@ -7,8 +7,14 @@ mod common;
 use dem_core::{Integrator, VelocityVerlet};
 
 fn main() {
-    let (pos, rad) = common::tiled(1);
-    let (mut p, mut sc) = common::build(pos, rad, true);
+    // `-- STEPS compacted` profiles the compacted aggregate without necks.
+    let (mut p, mut sc) = if std::env::args().nth(2).as_deref() == Some("compacted") {
+        let (pos, rad) = common::compacted();
+        common::build(pos, rad, true, 0.0)
+    } else {
+        let (pos, rad) = common::tiled(1);
+        common::build(pos, rad, true, 0.7)
+    };
     let mut vv = VelocityVerlet;
     let n: usize = std::env::args()
         .nth(1)

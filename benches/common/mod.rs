@@ -1,5 +1,7 @@
 //! Scenes shared by the step benchmark and the profiling example: a generated
-//! fractal aggregate (N = 150, Df 1.8, kf 1.4, seed 1, 70 % necked), tiled on a lattice.
+//! fractal aggregate (N = 150, Df 1.8, kf 1.4, seed 1, 70 % necked), tiled on a
+//! lattice, and a compacted one (the end state of a 50 ns restructuring run at
+//! 0 % necks, `data/compacted_n150.csv`), where most of a run's time is spent.
 
 use contact_models::*;
 use dem_core::{BondList, Inertia, Integrator, PairModel, Particles, Scene, Vec3, VelocityVerlet};
@@ -34,13 +36,30 @@ pub fn tiled(copies: usize) -> (Vec<Vec3>, Vec<f64>) {
     (p, r)
 }
 
-pub fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool) -> (Particles, Scene) {
+/// The compacted aggregate (x, y, z, r in metres).
+pub fn compacted() -> (Vec<Vec3>, Vec<f64>) {
+    let text = include_str!("../data/compacted_n150.csv");
+    let (mut p, mut r) = (Vec::new(), Vec::new());
+    for line in text.lines().skip(1) {
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|s| s.parse().expect("number"))
+            .collect();
+        p.push(Vec3::new(v[0], v[1], v[2]));
+        r.push(v[3]);
+    }
+    (p, r)
+}
+
+/// The scene over `pos`, `rad` with `necking` of the touching pairs bonded,
+/// bond + friction + vdW (+ capillary), after 2,000 warm-up steps.
+pub fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool, necking: f64) -> (Particles, Scene) {
     let p = Particles::new(pos, rad, 1700.0, Inertia::Solid).unwrap();
     let (necks, _) = select_necks(
         &p.pos,
         &p.radius,
         &NeckRule {
-            fraction: 0.7,
+            fraction: necking,
             d_crit: 1e-9,
             acyclic: false,
             seed: 1,

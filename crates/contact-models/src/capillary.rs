@@ -92,9 +92,10 @@ impl PairModel for Capillary {
         _dt: f64,
     ) {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        for (g, fr) in b.pairs.iter().zip(out.radial.iter_mut()) {
-            let f = capillary_force(psi, kappa, dc, g.dist);
-            *fr += if g.dist < range { f } else { 0.0 };
+        // Over the distance column, branch-free: the loop vectorises.
+        for (&d, fr) in b.dist.iter().zip(out.radial.iter_mut()) {
+            let f = capillary_force(psi, kappa, dc, d);
+            *fr += if d < range { f } else { 0.0 };
         }
     }
 

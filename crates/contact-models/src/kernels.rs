@@ -264,19 +264,23 @@ pub fn hamaker_potential(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
     }
 }
 
-/// exp(y) for |y| <= 700, within 2 ulp of `f64::exp`, inlinable (the libm
-/// call dominated the capillary loop). y = k ln2 + r with |r| <= ln2/2
-/// (ln2 split in two parts so r is exact), exp(r) by its Taylor series to
-/// degree 13 (truncation below 1e-17 relative), times 2^k built from bits.
+/// exp(y) for |y| <= 700 (clamped outside), within 2 ulp of `f64::exp`,
+/// inlinable and branch-free so that loops over it vectorise (the libm call
+/// dominated the capillary loop). y = k ln2 + r with |r| <= ln2/2 (ln2 split
+/// in two parts so r is exact), exp(r) by its Taylor series to degree 13
+/// (truncation below 1e-17 relative), times 2^k built from bits. k is
+/// rounded by adding and subtracting 1.5 * 2^52, which leaves k in the low
+/// mantissa bits: no float-to-integer conversion, which SSE2 lacks for f64.
 #[inline]
 #[allow(clippy::excessive_precision)]
 pub fn exp_bounded(y: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+                                                // clamp keeps NaN (max/min would not).
     let y = y.clamp(-700.0, 700.0);
-    // Round to nearest by truncation (an inline conversion on every x86-64, unlike `round`).
-    let t = y * std::f64::consts::LOG2_E;
-    let k = (t + 0.5f64.copysign(t)) as i64 as f64;
+    let shifted = y * std::f64::consts::LOG2_E + SHIFT;
+    let k = shifted - SHIFT;
     let r = (y - k * LN2_HI) - k * LN2_LO;
     // Horner form, Taylor coefficients 1/13! ... 1/0!.
     let p = 1.0 / 6_227_020_800.0;
@@ -293,7 +297,13 @@ pub fn exp_bounded(y: f64) -> f64 {
     let p = p * r + 0.5;
     let p = p * r + 1.0;
     let p = p * r + 1.0;
-    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+    // Low bits of `shifted` hold 2^51 + k; move k + 1023 into the exponent field.
+    let e = shifted
+        .to_bits()
+        .wrapping_sub(SHIFT.to_bits())
+        .wrapping_add(1023)
+        << 52;
+    p * f64::from_bits(e)
 }
 
 /// Capillary attraction (Eq. 23): psi/2 (1 - tanh(kappa (d - d_cutoff))) at
@@ -378,6 +388,12 @@ mod tests {
 
     #[test]
     fn bounded_exp_matches_libm() {
+        assert!(exp_bounded(f64::NAN).is_nan());
+        let low = (-700.0f64).exp();
+        assert!(
+            (exp_bounded(-1e4) - low).abs() <= 4.5e-16 * low,
+            "clamped below"
+        );
         let mut y = -700.0f64;
         while y <= 700.0 {
             let (a, b) = (exp_bounded(y), y.exp());

@@ -33,6 +33,9 @@ pub struct PairGeom {
 pub struct PairBatch {
     /// The pairs.
     pub pairs: Vec<PairGeom>,
+    /// `pairs[k].dist` as a contiguous column, for central-force loops the
+    /// compiler can vectorise.
+    pub dist: Vec<f64>,
 }
 
 impl PairBatch {
@@ -49,5 +52,6 @@ impl PairBatch {
     /// Empty the batch, keeping its allocation.
     pub fn clear(&mut self) {
         self.pairs.clear();
+        self.dist.clear();
     }
 }

@@ -284,8 +284,8 @@ impl Scene {
         let pos = &p.pos;
         let rad = &p.radius;
         if self.has_bond_models {
+            self.bond_batch.clear();
             let b = &mut self.bond_batch.pairs;
-            b.clear();
             let bonds = &self.state.bonds;
             b.extend(bonds.pairs.iter().zip(&bonds.rest).enumerate().map(
                 |(k, (&[i, j], &rest))| {
@@ -304,10 +304,12 @@ impl Scene {
                     }
                 },
             ));
+            let b = &mut self.bond_batch;
+            b.dist.extend(b.pairs.iter().map(|g| g.dist));
         }
         if self.has_neighbor_models {
+            self.nb_batch.clear();
             let b = &mut self.nb_batch.pairs;
-            b.clear();
             let st = &mut self.state;
             b.reserve(st.neighbors.pairs.len());
             let r2 = self.max_range * self.max_range;
@@ -354,6 +356,7 @@ impl Scene {
                         slot,
                         bonded,
                     });
+                    self.nb_batch.dist.push(dist);
                 }
             }
         }
