@@ -34,7 +34,9 @@ pub struct PairBatch {
     /// The pairs.
     pub pairs: Vec<PairGeom>,
     /// `pairs[k].dist` as a contiguous column, for central-force loops the
-    /// compiler can vectorise.
+    /// compiler can vectorise. Deliberately redundant: dropping `dist` from the
+    /// record (56-byte instead of 64-byte records) cost 2 % more instructions
+    /// per step in the batch fill.
     pub dist: Vec<f64>,
 }
 

@@ -952,10 +952,9 @@ mod tests {
         assert_eq!(build_models(&cfg, true).unwrap().len(), names.len() + 1);
     }
 
-    #[test]
-    fn critical_dt_of_the_paper_scene_admits_the_paper_dt() {
-        let cfg = Config::default();
-        let p = Particles::new(
+    /// Two of the paper's particles, touching, along x.
+    fn touching_pair() -> Particles {
+        Particles::new(
             vec![
                 dem_core::Vec3::zeros(),
                 dem_core::Vec3::new(28e-9, 0.0, 0.0),
@@ -964,7 +963,13 @@ mod tests {
             1700.0,
             dem_core::Inertia::Solid,
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn critical_dt_of_the_paper_scene_admits_the_paper_dt() {
+        let cfg = Config::default();
+        let p = touching_pair();
         let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
         let scene = build_scene(&cfg, bonds, &p).unwrap();
         let springs = spring_critical_dt(&scene, &p);
@@ -999,16 +1004,7 @@ mod tests {
         // Two bonded particles: stable just below the estimate, unstable just above it.
         let cfg = Config::default();
         let mk = || {
-            let mut p = Particles::new(
-                vec![
-                    dem_core::Vec3::zeros(),
-                    dem_core::Vec3::new(28e-9, 0.0, 0.0),
-                ],
-                vec![14e-9; 2],
-                1700.0,
-                dem_core::Inertia::Solid,
-            )
-            .unwrap();
+            let mut p = touching_pair();
             p.vel[1] = dem_core::Vec3::new(0.3, 0.2, -0.1);
             p.omega[0] = dem_core::Vec3::new(1e8, -2e8, 3e7);
             let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
