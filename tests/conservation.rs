@@ -501,3 +501,46 @@ fn integrators_show_their_documented_order() {
         "Verlet must be far more accurate at the same dt"
     );
 }
+
+/// The neighbour list only decides which pairs are looked at: every model
+/// applies its own range, so a longer Verlet radius or another rebuild period
+/// adds pairs that contribute exactly zero and must leave the trajectory
+/// unchanged to the last bit (pairs are summed in the same sorted order).
+#[test]
+fn trajectory_does_not_depend_on_verlet_radius_or_rebuild_period() {
+    let run_with = |verlet: f64, period: u32| {
+        // A bonded pair, a particle in contact with it and one that the capillary pulls in.
+        let mut p = particles(
+            vec![
+                Vec3::zeros(),
+                Vec3::new(2.0 * R, 0.0, 0.0),
+                Vec3::new(R, 2.0 * R - 0.5e-9, 0.0),
+                Vec3::new(-R, -2.0 * R - 25e-9, 0.3 * R),
+            ],
+            vec![R, R, R, R],
+        );
+        let models: Vec<Box<dyn PairModel>> = vec![
+            Box::new(ElasticBond::new(BondParams::default()).unwrap()),
+            Box::new(LudingFriction::new(FrictionParams::default()).unwrap()),
+            Box::new(Hamaker::new(VdwParams::default()).unwrap()),
+            Box::new(Capillary::new(CapillaryParams::default()).unwrap()),
+        ];
+        let bl = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+        let mut sc = Scene::new(models, bl, verlet, period, &p).unwrap();
+        p.omega[2] = Vec3::new(0.0, 0.0, 2e9);
+        let mut vv = VelocityVerlet;
+        for _ in 0..20_000 {
+            vv.step(&mut p, &mut sc, DT).unwrap();
+        }
+        (p.pos, p.omega, sc.state.neighbors.builds)
+    };
+    let (pos_a, omega_a, builds_a) = run_with(70e-9, 20);
+    let (pos_b, omega_b, builds_b) = run_with(95e-9, 7);
+    assert!(builds_b > 2 * builds_a, "{builds_a} vs {builds_b} builds");
+    assert!(
+        (pos_a[3] - Vec3::new(-R, -2.0 * R - 25e-9, 0.3 * R)).norm() > 1e-12,
+        "the capillary must have moved the far particle"
+    );
+    assert_eq!(pos_a, pos_b);
+    assert_eq!(omega_a, omega_b);
+}

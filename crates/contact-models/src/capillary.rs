@@ -93,7 +93,7 @@ impl PairModel for Capillary {
     ) {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
         // Over the distance column, branch-free: the loop vectorises.
-        for (&d, fr) in b.dist.iter().zip(out.radial.iter_mut()) {
+        for (&d, fr) in b.cols.dist.iter().zip(out.radial.iter_mut()) {
             let f = capillary_force(psi, kappa, dc, d);
             *fr += if d < range { f } else { 0.0 };
         }
@@ -101,9 +101,10 @@ impl PairModel for Capillary {
 
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, _hist: HistoryRef<'_>) -> f64 {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        b.pairs
+        b.cols
+            .dist
             .iter()
-            .map(|g| capillary_potential(psi, kappa, dc, range, g.dist))
+            .map(|&d| capillary_potential(psi, kappa, dc, range, d))
             .sum()
     }
 }

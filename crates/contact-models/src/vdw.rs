@@ -69,27 +69,30 @@ impl PairModel for Hamaker {
     fn accumulate(
         &self,
         b: &PairBatch,
-        p: &Particles,
+        _p: &Particles,
         _hist: HistoryMut<'_>,
         out: &mut ForceAccum,
         _dt: f64,
     ) {
         let (a, h0, cut) = (self.p.hamaker_particle, self.p.h0, self.p.cutoff_gap);
-        for (g, fr) in b.pairs.iter().zip(out.radial.iter_mut()) {
-            if g.gap < cut {
-                *fr += hamaker_force(a, p.radius[g.i as usize], p.radius[g.j as usize], g.gap, h0);
+        let c = &b.cols;
+        let len = c.len();
+        let (gap, r_i, r_j) = (&c.gap[..len], &c.r_i[..len], &c.r_j[..len]);
+        for (k, fr) in out.radial[..len].iter_mut().enumerate() {
+            if gap[k] < cut {
+                *fr += hamaker_force(a, r_i[k], r_j[k], gap[k], h0);
             }
         }
     }
 
-    fn stored_energy(&self, b: &PairBatch, p: &Particles, _hist: HistoryRef<'_>) -> f64 {
+    fn stored_energy(&self, b: &PairBatch, _p: &Particles, _hist: HistoryRef<'_>) -> f64 {
         let (a, h0, cut) = (self.p.hamaker_particle, self.p.h0, self.p.cutoff_gap);
-        b.pairs
-            .iter()
-            .filter(|g| g.gap < cut)
-            .map(|g| {
-                let (ri, rj) = (p.radius[g.i as usize], p.radius[g.j as usize]);
-                hamaker_potential(a, ri, rj, g.gap, h0) - hamaker_potential(a, ri, rj, cut, h0)
+        let c = &b.cols;
+        (0..c.len())
+            .filter(|&k| c.gap[k] < cut)
+            .map(|k| {
+                let (ri, rj) = (c.r_i[k], c.r_j[k]);
+                hamaker_potential(a, ri, rj, c.gap[k], h0) - hamaker_potential(a, ri, rj, cut, h0)
             })
             .sum()
     }

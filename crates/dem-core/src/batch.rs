@@ -1,8 +1,10 @@
 //! Shared pair geometry, computed once per step for all models.
 //!
-//! Stored as an array of small records: every model reads all fields of a
-//! pair together, so one contiguous record per pair is the cache-friendly
-//! layout, and filling it costs one capacity check per pair.
+//! Two views of the same pairs. Central forces (van der Waals, capillary)
+//! act on every listed pair and need only distances: they get contiguous
+//! columns parallel to the neighbour list, which their loops vectorise over.
+//! Contact laws (friction, bonds) act on the few pairs that touch and read
+//! every field of a pair together: they get one record per pair.
 
 use crate::Vec3;
 
@@ -28,32 +30,61 @@ pub struct PairGeom {
     pub bonded: bool,
 }
 
-/// Pairs that some model may act on this step, with their geometry.
+/// Every listed neighbour pair as columns, index k for the k-th pair of the
+/// neighbour list, beyond the models' ranges too (each model applies its own
+/// range). `ij`, `r_i`, `r_j` are refreshed at each list rebuild (radii are
+/// constant during a scene), the rest every step.
 #[derive(Debug, Clone, Default)]
-pub struct PairBatch {
-    /// The pairs.
-    pub pairs: Vec<PairGeom>,
-    /// `pairs[k].dist` as a contiguous column, for central-force loops the
-    /// compiler can vectorise. Deliberately redundant: dropping `dist` from the
-    /// record (56-byte instead of 64-byte records) cost 2 % more instructions
-    /// per step in the batch fill.
+pub struct PairColumns {
+    /// The two particles of each pair (i < j).
+    pub ij: Vec<[u32; 2]>,
+    /// Radius of i, m.
+    pub r_i: Vec<f64>,
+    /// Radius of j, m.
+    pub r_j: Vec<f64>,
+    /// Unit normal from i to j, x component.
+    pub nx: Vec<f64>,
+    /// Unit normal, y component.
+    pub ny: Vec<f64>,
+    /// Unit normal, z component.
+    pub nz: Vec<f64>,
+    /// Centre distance, m.
     pub dist: Vec<f64>,
+    /// Surface gap, m.
+    pub gap: Vec<f64>,
 }
 
-impl PairBatch {
+impl PairColumns {
     /// Number of pairs.
     pub fn len(&self) -> usize {
-        self.pairs.len()
+        self.ij.len()
     }
 
     /// True when empty.
     pub fn is_empty(&self) -> bool {
-        self.pairs.is_empty()
+        self.ij.is_empty()
+    }
+}
+
+/// Pairs that some model may act on this step, with their geometry.
+#[derive(Debug, Clone, Default)]
+pub struct PairBatch {
+    /// Records of the pairs contact laws act on. Neighbour batch: the listed
+    /// pairs whose gap is below the scene's history gap (touching pairs,
+    /// bonded ones included, flagged). Bond batch: every bond.
+    pub pairs: Vec<PairGeom>,
+    /// Neighbour batch: every listed pair as columns (empty for bonds).
+    pub cols: PairColumns,
+}
+
+impl PairBatch {
+    /// Number of records.
+    pub fn len(&self) -> usize {
+        self.pairs.len()
     }
 
-    /// Empty the batch, keeping its allocation.
-    pub fn clear(&mut self) {
-        self.pairs.clear();
-        self.dist.clear();
+    /// True when there are no records.
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty()
     }
 }

@@ -7,8 +7,8 @@ use crate::{PairBatch, Particles, Vec3};
 pub enum PairSource {
     /// The persistent bond list, whatever the distance.
     Bonds,
-    /// Neighbour-list pairs within the model's range (bonded or not; the
-    /// model checks `PairBatch::bonded` itself).
+    /// Neighbour-list pairs: all of them as columns, the touching ones also
+    /// as records (bonded or not; the model checks `PairGeom::bonded` itself).
     Neighbours,
 }
 
@@ -20,8 +20,8 @@ pub struct ForceAccum {
     pub force: Vec<Vec3>,
     /// Torque on each particle, N m.
     pub torque: Vec<Vec3>,
-    /// Central force on i along the pair normal for each entry of the
-    /// neighbour batch, N (positive: toward j). Central models (van der Waals,
+    /// Central force on i along the pair normal for each pair of the
+    /// neighbour batch's columns, N (positive: toward j). Central models (van der Waals,
     /// capillary) add to it instead of scattering; the core scatters the sum
     /// once per pair.
     pub radial: Vec<f64>,

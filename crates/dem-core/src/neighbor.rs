@@ -137,27 +137,17 @@ impl NeighborList {
             }
             let c = coord(&pos[i]);
             row.clear();
-            for dz in -1i64..=1 {
-                let z = c[2] as i64 + dz;
-                if z < 0 || z >= dims[2] as i64 {
-                    continue;
-                }
-                for dy in -1i64..=1 {
-                    let y = c[1] as i64 + dy;
-                    if y < 0 || y >= dims[1] as i64 {
-                        continue;
-                    }
-                    for dx in -1i64..=1 {
-                        let x = c[0] as i64 + dx;
-                        if x < 0 || x >= dims[0] as i64 {
-                            continue;
-                        }
-                        let id = ((z as usize * dims[1]) + y as usize) * dims[0] + x as usize;
-                        for &j in &s.sorted[s.start[id] as usize..s.start[id + 1] as usize] {
-                            // A NaN distance fails the comparison, so non-finite partners drop out.
-                            if j as usize > i && (pos[j as usize] - pos[i]).norm_squared() < rv2 {
-                                row.push(j);
-                            }
+            // Cells are numbered x-fastest, so the three cells x-1..=x+1 of
+            // each (y, z) row are one contiguous range of `sorted`.
+            let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(dims[0] - 1));
+            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {
+                for y in c[1].saturating_sub(1)..=(c[1] + 1).min(dims[1] - 1) {
+                    let row_id = (z * dims[1] + y) * dims[0];
+                    let (a, b) = (s.start[row_id + x0], s.start[row_id + x1 + 1]);
+                    for &j in &s.sorted[a as usize..b as usize] {
+                        // A NaN distance fails the comparison, so non-finite partners drop out.
+                        if j as usize > i && (pos[j as usize] - pos[i]).norm_squared() < rv2 {
+                            row.push(j);
                         }
                     }
                 }

@@ -85,6 +85,10 @@ pub struct Scene {
     history_gap: Option<f64>,
     has_neighbor_models: bool,
     has_bond_models: bool,
+    /// Whether `nb_batch.cols` holds the pairs and radii of the current list.
+    columns_valid: bool,
+    /// Scratch: indices of the listed pairs that need a record this step.
+    candidates: Vec<u32>,
 }
 
 impl Scene {
@@ -171,6 +175,8 @@ impl Scene {
             history_gap,
             has_neighbor_models,
             has_bond_models,
+            columns_valid: false,
+            candidates: Vec::new(),
         })
     }
 
@@ -190,6 +196,7 @@ impl Scene {
             });
         }
         self.state = state;
+        self.columns_valid = false;
         Ok(())
     }
 
@@ -277,15 +284,35 @@ impl Scene {
             }
             st.history.remap(&old, &st.neighbors.pairs);
             self.refresh_bonded_flags();
+            self.columns_valid = false;
         }
+        if !self.columns_valid {
+            self.refresh_columns(p);
+        }
+    }
+
+    /// Copy the pair indices and radii of the current neighbour list into
+    /// the batch columns (after a rebuild or a restore).
+    fn refresh_columns(&mut self, p: &Particles) {
+        let c = &mut self.nb_batch.cols;
+        let pairs = &self.state.neighbors.pairs;
+        c.ij.clear();
+        c.ij.extend_from_slice(pairs);
+        c.r_i.clear();
+        c.r_i
+            .extend(pairs.iter().map(|&[i, _]| p.radius[i as usize]));
+        c.r_j.clear();
+        c.r_j
+            .extend(pairs.iter().map(|&[_, j]| p.radius[j as usize]));
+        self.columns_valid = true;
     }
 
     fn fill_batches(&mut self, p: &Particles) {
         let pos = &p.pos;
         let rad = &p.radius;
         if self.has_bond_models {
-            self.bond_batch.clear();
             let b = &mut self.bond_batch.pairs;
+            b.clear();
             let bonds = &self.state.bonds;
             b.extend(bonds.pairs.iter().zip(&bonds.rest).enumerate().map(
                 |(k, (&[i, j], &rest))| {
@@ -304,60 +331,85 @@ impl Scene {
                     }
                 },
             ));
-            let b = &mut self.bond_batch;
-            b.dist.extend(b.pairs.iter().map(|g| g.dist));
         }
-        if self.has_neighbor_models {
-            self.nb_batch.clear();
-            let b = &mut self.nb_batch.pairs;
-            let st = &mut self.state;
-            b.reserve(st.neighbors.pairs.len());
-            let r2 = self.max_range * self.max_range;
-            let hist = &mut st.history;
-            for (k, (&[i, j], &bonded)) in
-                st.neighbors.pairs.iter().zip(&st.pair_bonded).enumerate()
-            {
-                let (iu, ju) = (i as usize, j as usize);
-                let d = pos[ju] - pos[iu];
-                let d2 = d.norm_squared();
-                let (ri, rj) = (rad[iu], rad[ju]);
-                if let Some(g) = self.history_gap {
-                    let lim = ri + rj + g;
-                    if !bonded && d2 < lim * lim {
-                        hist.ensure(k);
-                    } else if hist.slot_of_pair[k] != NONE {
-                        // Contact lost: the springs reset and their energy is dissipated.
-                        let s = hist.slot_of_pair[k] as usize * hist.width;
-                        let rec = &hist.data[s..s + hist.width];
-                        for (m, model) in self.models.iter().enumerate() {
-                            if model.source() == PairSource::Neighbours && model.history_len() > 0 {
-                                let o = self.offsets[m];
-                                st.dissipated[m] +=
-                                    model.history_energy(&rec[o..o + model.history_len()]);
-                            }
-                        }
-                        hist.clear(k);
+        if !self.has_neighbor_models {
+            return;
+        }
+        // Geometry of every listed pair, as columns.
+        let c = &mut self.nb_batch.cols;
+        let len = c.ij.len();
+        for col in [&mut c.nx, &mut c.ny, &mut c.nz, &mut c.dist, &mut c.gap] {
+            col.resize(len, 0.0);
+        }
+        let (ij, r_i, r_j) = (&c.ij[..], &c.r_i[..len], &c.r_j[..len]);
+        let (nx, ny, nz) = (&mut c.nx[..len], &mut c.ny[..len], &mut c.nz[..len]);
+        let (dist, gap) = (&mut c.dist[..len], &mut c.gap[..len]);
+        // Gather the separations (scalar: indexed loads), then normalise in
+        // a loop the compiler vectorises (packed sqrt and division).
+        for k in 0..len {
+            let [i, j] = ij[k];
+            let d = pos[j as usize] - pos[i as usize];
+            nx[k] = d.x;
+            ny[k] = d.y;
+            nz[k] = d.z;
+            dist[k] = d.x * d.x + d.y * d.y + d.z * d.z;
+        }
+        for k in 0..len {
+            let r = dist[k].sqrt();
+            let inv = 1.0 / r;
+            nx[k] *= inv;
+            ny[k] *= inv;
+            nz[k] *= inv;
+            dist[k] = r;
+            gap[k] = r - r_i[k] - r_j[k];
+        }
+        // Records for the touching pairs; history created on contact, and
+        // cleared (its spring energy dissipated) when the contact is lost.
+        let recs = &mut self.nb_batch.pairs;
+        recs.clear();
+        let Some(hg) = self.history_gap else {
+            return;
+        };
+        let st = &mut self.state;
+        let hist = &mut st.history;
+        let bonded = &st.pair_bonded[..len];
+        // Pairs that touch or still hold a record, found without branches
+        // (which would mispredict at every contact), then handled one by one.
+        let cand = &mut self.candidates;
+        cand.clear();
+        cand.resize(len + 1, 0);
+        let slots = &hist.slot_of_pair[..len];
+        let mut m = 0;
+        for k in 0..len {
+            cand[m] = k as u32;
+            m += ((gap[k] < hg) | (slots[k] != NONE)) as usize;
+        }
+        for &k in &cand[..m] {
+            let k = k as usize;
+            let g = gap[k];
+            if g < hg {
+                let slot = if bonded[k] { NONE } else { hist.ensure(k) };
+                let [i, j] = ij[k];
+                recs.push(PairGeom {
+                    n: crate::Vec3::new(nx[k], ny[k], nz[k]),
+                    dist: dist[k],
+                    gap: g,
+                    rest: 0.0,
+                    i,
+                    j,
+                    slot,
+                    bonded: bonded[k],
+                });
+            } else if hist.slot_of_pair[k] != NONE {
+                let s = hist.slot_of_pair[k] as usize * hist.width;
+                let rec = &hist.data[s..s + hist.width];
+                for (m, model) in self.models.iter().enumerate() {
+                    if model.source() == PairSource::Neighbours && model.history_len() > 0 {
+                        let o = self.offsets[m];
+                        st.dissipated[m] += model.history_energy(&rec[o..o + model.history_len()]);
                     }
                 }
-                if d2 < r2 {
-                    let dist = d2.sqrt();
-                    let slot = if self.history_gap.is_some() {
-                        hist.slot_of_pair[k]
-                    } else {
-                        NONE
-                    };
-                    b.push(PairGeom {
-                        n: d * (1.0 / dist),
-                        dist,
-                        gap: dist - ri - rj,
-                        rest: 0.0,
-                        i,
-                        j,
-                        slot,
-                        bonded,
-                    });
-                    self.nb_batch.dist.push(dist);
-                }
+                hist.clear(k);
             }
         }
     }
@@ -370,7 +422,7 @@ impl Scene {
         self.fill_batches(p);
         self.accum.reset(p.len());
         self.accum.radial.clear();
-        self.accum.radial.resize(self.nb_batch.len(), 0.0);
+        self.accum.radial.resize(self.nb_batch.cols.len(), 0.0);
         for (k, m) in self.models.iter().enumerate() {
             self.accum.dissipated = 0.0;
             self.accum.power = 0.0;
@@ -400,12 +452,16 @@ impl Scene {
                 };
             self.state.last_power[k] = p1;
         }
-        for (g, &fr) in self.nb_batch.pairs.iter().zip(&self.accum.radial) {
-            if fr != 0.0 {
-                let f = g.n * fr;
-                self.accum.force[g.i as usize] += f;
-                self.accum.force[g.j as usize] -= f;
-            }
+        // One scatter of the summed central forces.
+        let c = &self.nb_batch.cols;
+        let len = c.ij.len();
+        let (radial, force) = (&self.accum.radial[..len], &mut self.accum.force);
+        let (nx, ny, nz) = (&c.nx[..len], &c.ny[..len], &c.nz[..len]);
+        for (k, &[i, j]) in c.ij.iter().enumerate() {
+            let fr = radial[k];
+            let f = crate::Vec3::new(nx[k] * fr, ny[k] * fr, nz[k] * fr);
+            force[i as usize] += f;
+            force[j as usize] -= f;
         }
         std::mem::swap(&mut p.force, &mut self.accum.force);
         std::mem::swap(&mut p.torque, &mut self.accum.torque);
