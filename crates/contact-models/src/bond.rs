@@ -1,10 +1,10 @@
 //! Elastic bond (sintered neck), paper section 2.1.2, Eqs. 3-12.
 
-use crate::kernels::{apply_pair, pair_kinematics, rotate_spring, spring_energy};
+use crate::kernels::{rotate_spring, spring_energy};
+use crate::lanes::{Chunk, Col, LANES};
 use crate::{check, ParamError};
 use dem_core::{
     ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
-    Vec3,
 };
 use serde::{Deserialize, Serialize};
 
@@ -89,6 +89,42 @@ impl ElasticBond {
     pub fn params(&self) -> &BondParams {
         &self.p
     }
+
+    /// Spring arithmetic of a chunk of bonds:
+    /// the springs are rotated onto the tangent plane and incremented with
+    /// the drift rates, the forces follow Eq. 12 (f = k xi + eta xi_dot,
+    /// dashpots on the predicted rates). Returns the dashpot power, W.
+    #[inline(always)]
+    fn springs(&self, c: &mut Chunk, dt: f64) -> f64 {
+        let k = &self.p;
+        let mut power: Col = [0.0; LANES];
+        for (l, pw) in power.iter_mut().enumerate() {
+            let n = c.n.at(l);
+            let (kv, kd) = c.kinematics(l);
+            // Normal: stretch from rest length; positive force pulls i toward j.
+            let vn = kd.normal_rate(&n);
+            let f_n = k.k_n * c.stretch[l] + k.gamma_n * vn;
+            let (h_t, h_r, h_o) = c.springs(l);
+            let xt = rotate_spring(&h_t, &n) + kv.tangential_rate(&n) * dt;
+            let xr = rotate_spring(&h_r, &n) + kv.rolling_rate(&n) * dt;
+            let xo = h_o + kv.torsion_rate(&n) * dt;
+            let (vt, vr, vo) = (
+                kd.tangential_rate(&n),
+                kd.rolling_rate(&n),
+                kd.torsion_rate(&n),
+            );
+            c.f_n[l] = f_n;
+            c.f_t.set(l, xt * k.k_t + vt * k.gamma_t);
+            c.f_r.set(l, xr * k.k_r + vr * k.gamma_r);
+            c.f_o[l] = k.k_o * xo + k.gamma_o * vo;
+            c.set_springs(l, xt, xr, xo);
+            *pw = k.gamma_n * vn * vn
+                + k.gamma_t * vt.norm_squared()
+                + k.gamma_r * vr.norm_squared()
+                + k.gamma_o * vo * vo;
+        }
+        power[..c.m].iter().sum()
+    }
 }
 
 /// History values per bond.
@@ -124,37 +160,17 @@ impl PairModel for ElasticBond {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let c = &self.p;
-        let mut diss = 0.0;
-        for g in &b.pairs {
-            let (i, j) = (g.i as usize, g.j as usize);
-            let n = &g.n;
-            // Springs advance with the drift velocities, dashpots see the predicted ones.
-            let (k, kd) = pair_kinematics(p, g);
-            let h = hist.record(g.slot, BOND_HISTORY);
-            // Normal: stretch from rest length; positive force pulls i toward j.
-            let vn = kd.normal_rate(n);
-            let f_n = c.k_n * (g.dist - g.rest) + c.gamma_n * vn;
-            // Tangential, rolling: rotate stored springs onto the tangent plane, then increment.
-            let xt = rotate_spring(&Vec3::new(h[0], h[1], h[2]), n) + k.tangential_rate(n) * dt;
-            let xr = rotate_spring(&Vec3::new(h[3], h[4], h[5]), n) + k.rolling_rate(n) * dt;
-            let xo = h[6] + k.torsion_rate(n) * dt;
-            h.copy_from_slice(&[xt.x, xt.y, xt.z, xr.x, xr.y, xr.z, xo]);
-            let (vt, vr, vo) = (
-                kd.tangential_rate(n),
-                kd.rolling_rate(n),
-                kd.torsion_rate(n),
-            );
-            let f_t = xt * c.k_t + vt * c.gamma_t;
-            let f_r = xr * c.k_r + vr * c.gamma_r;
-            let f_o = c.k_o * xo + c.gamma_o * vo;
-            diss += c.gamma_n * vn * vn
-                + c.gamma_t * vt.norm_squared()
-                + c.gamma_r * vr.norm_squared()
-                + c.gamma_o * vo * vo;
-            apply_pair(out, i, j, n, &k, &(n * f_n), &f_t, &f_r, f_o);
+        let mut chunk = Chunk::default();
+        let mut power = 0.0;
+        for part in b.pairs.chunks(LANES) {
+            chunk.m = 0;
+            for g in part {
+                chunk.push(g, p, &hist);
+            }
+            power += self.springs(&mut chunk, dt);
+            chunk.scatter(&mut hist, out);
         }
-        out.power += diss;
+        out.power += power;
     }
 
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, hist: HistoryRef<'_>) -> f64 {

@@ -1,13 +1,10 @@
 //! Frictional (non-bonded) contact after Luding (2008), paper section 2.1.3, Eqs. 13-17.
 
-use crate::kernels::{
-    apply_pair, coulomb_spring, coulomb_spring_scalar, pair_kinematics, rotate_spring,
-    spring_energy,
-};
+use crate::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring, spring_energy};
+use crate::lanes::{Chunk, Col, LANES};
 use crate::{check, ParamError};
 use dem_core::{
     ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
-    Vec3,
 };
 use serde::{Deserialize, Serialize};
 
@@ -83,7 +80,7 @@ impl FrictionParams {
 /// slipping, the work the applied force extracted from the particles over
 /// the step minus the energy the spring kept (`new2`, `old2`: squared spring
 /// lengths after and before the step).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn spring_loss(
     power: &mut f64,
@@ -96,11 +93,9 @@ fn spring_loss(
     old2: f64,
     dt: f64,
 ) {
-    if slip {
-        *loss += f_dot_rate * dt - 0.5 * k * (new2 - old2);
-    } else {
-        *power += eta_rate2;
-    }
+    let slip_loss = f_dot_rate * dt - 0.5 * k * (new2 - old2);
+    *loss += if slip { slip_loss } else { 0.0 };
+    *power += if slip { 0.0 } else { eta_rate2 };
 }
 
 /// History values per contact: tangential (3), rolling (3), torsion (1).
@@ -151,6 +146,99 @@ impl LudingFriction {
     pub fn params(&self) -> &FrictionParams {
         &self.p
     }
+
+    /// Contact arithmetic of a chunk (Eqs. 13-17). Returns the dashpot power
+    /// and the energy lost in slip over the lanes in use.
+    #[inline(always)]
+    fn springs(&self, ch: &mut Chunk, dt: f64) -> (f64, f64) {
+        let c = &self.p;
+        let (mut power, mut loss): (Col, Col) = ([0.0; LANES], [0.0; LANES]);
+        for l in 0..LANES {
+            let n = ch.n.at(l);
+            let (k, kd) = ch.kinematics(l);
+            // Normal: repulsive spring-dashpot on the overlap, never attractive.
+            let ov = -ch.gap[l];
+            let ov_rate = -kd.normal_rate(&n);
+            let f_el = c.k_n * ov;
+            let f_n = (f_el + c.gamma_n * ov_rate).max(0.0);
+            let mut pw = (f_n - f_el) * ov_rate;
+            let mut ls = 0.0;
+            // Tangential, rolling, torsion: rotate, advance with the drift rates,
+            // then the test force decides static or dynamic (Eqs. 13-17).
+            let (h_t, h_r, h_o) = ch.springs(l);
+            let old_t = rotate_spring(&h_t, &n);
+            let vt = kd.tangential_rate(&n);
+            let (f_t, xt, slip_t) = coulomb_spring(
+                old_t + k.tangential_rate(&n) * dt,
+                &vt,
+                c.k_t,
+                c.gamma_t,
+                c.mu_t * f_n,
+                c.phi_t * c.mu_t * f_n,
+            );
+            spring_loss(
+                &mut pw,
+                &mut ls,
+                slip_t,
+                f_t.dot(&vt),
+                c.gamma_t * vt.norm_squared(),
+                c.k_t,
+                xt.norm_squared(),
+                old_t.norm_squared(),
+                dt,
+            );
+            let old_r = rotate_spring(&h_r, &n);
+            let vr = kd.rolling_rate(&n);
+            let (f_r, xr, slip_r) = coulomb_spring(
+                old_r + k.rolling_rate(&n) * dt,
+                &vr,
+                c.k_r,
+                c.gamma_r,
+                c.mu_r * f_n,
+                c.phi_r * c.mu_r * f_n,
+            );
+            spring_loss(
+                &mut pw,
+                &mut ls,
+                slip_r,
+                f_r.dot(&vr),
+                c.gamma_r * vr.norm_squared(),
+                c.k_r,
+                xr.norm_squared(),
+                old_r.norm_squared(),
+                dt,
+            );
+            let old_o = h_o;
+            let vo = kd.torsion_rate(&n);
+            let (f_o, xo, slip_o) = coulomb_spring_scalar(
+                old_o + k.torsion_rate(&n) * dt,
+                vo,
+                c.k_o,
+                c.gamma_o,
+                c.mu_o * f_n,
+                c.phi_o * c.mu_o * f_n,
+            );
+            spring_loss(
+                &mut pw,
+                &mut ls,
+                slip_o,
+                f_o * vo,
+                c.gamma_o * vo * vo,
+                c.k_o,
+                xo * xo,
+                old_o * old_o,
+                dt,
+            );
+            ch.set_springs(l, xt, xr, xo);
+            ch.f_n[l] = -f_n;
+            ch.f_t.set(l, f_t);
+            ch.f_r.set(l, f_r);
+            ch.f_o[l] = f_o;
+            power[l] = pw;
+            loss[l] = ls;
+        }
+        (power[..ch.m].iter().sum(), loss[..ch.m].iter().sum())
+    }
 }
 
 impl PairModel for LudingFriction {
@@ -190,89 +278,25 @@ impl PairModel for LudingFriction {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let c = &self.p;
+        let mut chunk = Chunk::default();
         let (mut power, mut slip_loss) = (0.0, 0.0);
-        for g in &b.pairs {
-            if g.bonded || g.gap >= 0.0 {
-                continue;
+        let mut contacts = b
+            .pairs
+            .iter()
+            .filter(|g| !g.bonded && g.gap < 0.0)
+            .peekable();
+        while contacts.peek().is_some() {
+            chunk.m = 0;
+            while chunk.m < LANES {
+                match contacts.next() {
+                    Some(g) => chunk.push(g, p, &hist),
+                    None => break,
+                }
             }
-            let (i, j) = (g.i as usize, g.j as usize);
-            let n = &g.n;
-            // Springs advance with the drift velocities, dashpots see the predicted ones.
-            let (k, kd) = pair_kinematics(p, g);
-            let h = hist.record(g.slot, FRICTION_HISTORY);
-            // Normal: repulsive spring-dashpot on the overlap, never attractive.
-            let ov = -g.gap;
-            let ov_rate = -kd.normal_rate(n);
-            let f_el = c.k_n * ov;
-            let f_n = (f_el + c.gamma_n * ov_rate).max(0.0);
-            power += (f_n - f_el) * ov_rate;
-            // Tangential, rolling, torsion: test force, then static or dynamic (Eqs. 13-17).
-            // Springs advance with the drift velocities; dashpots use the predicted ones.
-            let vt = kd.tangential_rate(n);
-            let old_t = rotate_spring(&Vec3::new(h[0], h[1], h[2]), n);
-            let (f_t, xt, slip_t) = coulomb_spring(
-                old_t + k.tangential_rate(n) * dt,
-                &vt,
-                c.k_t,
-                c.gamma_t,
-                c.mu_t * f_n,
-                c.phi_t * c.mu_t * f_n,
-            );
-            spring_loss(
-                &mut power,
-                &mut slip_loss,
-                slip_t,
-                f_t.dot(&vt),
-                c.gamma_t * vt.norm_squared(),
-                c.k_t,
-                xt.norm_squared(),
-                old_t.norm_squared(),
-                dt,
-            );
-            let vr = kd.rolling_rate(n);
-            let old_r = rotate_spring(&Vec3::new(h[3], h[4], h[5]), n);
-            let (f_r, xr, slip_r) = coulomb_spring(
-                old_r + k.rolling_rate(n) * dt,
-                &vr,
-                c.k_r,
-                c.gamma_r,
-                c.mu_r * f_n,
-                c.phi_r * c.mu_r * f_n,
-            );
-            spring_loss(
-                &mut power,
-                &mut slip_loss,
-                slip_r,
-                f_r.dot(&vr),
-                c.gamma_r * vr.norm_squared(),
-                c.k_r,
-                xr.norm_squared(),
-                old_r.norm_squared(),
-                dt,
-            );
-            let vo = kd.torsion_rate(n);
-            let (f_o, xo, slip_o) = coulomb_spring_scalar(
-                h[6] + k.torsion_rate(n) * dt,
-                vo,
-                c.k_o,
-                c.gamma_o,
-                c.mu_o * f_n,
-                c.phi_o * c.mu_o * f_n,
-            );
-            spring_loss(
-                &mut power,
-                &mut slip_loss,
-                slip_o,
-                f_o * vo,
-                c.gamma_o * vo * vo,
-                c.k_o,
-                xo * xo,
-                h[6] * h[6],
-                dt,
-            );
-            h.copy_from_slice(&[xt.x, xt.y, xt.z, xr.x, xr.y, xr.z, xo]);
-            apply_pair(out, i, j, n, &k, &(n * -f_n), &f_t, &f_r, f_o);
+            let (pw, loss) = self.springs(&mut chunk, dt);
+            power += pw;
+            slip_loss += loss;
+            chunk.scatter(&mut hist, out);
         }
         out.power += power;
         out.dissipated += slip_loss;

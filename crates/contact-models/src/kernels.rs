@@ -1,7 +1,7 @@
 //! Pure force laws and spring mechanics shared by the models (paper
 //! section 2.1). Scalars and vectors in, forces out; no storage.
 
-use dem_core::{ForceAccum, PairGeom, Particles, Vec3};
+use dem_core::Vec3;
 
 /// Contact-point kinematics of a pair (Eqs. 4-11, with n from i to j).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,13 +20,42 @@ pub struct Kinematics {
     pub w: Vec3,
 }
 
-/// Kinematics of the pair (i, j) with unit normal `n` from i to j and surface gap `gap`.
+/// Lever arms of a pair with radii `r_i`, `r_j` and surface gap `gap`:
+/// (a_i, a_j, a_roll, r_tors) as in [`Kinematics`], m.
+#[inline(always)]
+pub fn levers(r_i: f64, r_j: f64, gap: f64) -> (f64, f64, f64, f64) {
+    let a_i = r_i + 0.5 * gap;
+    let a_j = r_j + 0.5 * gap;
+    (
+        a_i,
+        a_j,
+        2.0 * a_i * a_j / (a_i + a_j),
+        2.0 * r_i * r_j / (r_i + r_j),
+    )
+}
+
+/// Velocity of j's contact point relative to i's, v_j - v_i - (a_i w_i + a_j w_j) x n, m/s.
 ///
 /// Contact point c = x_i + a_i n = x_j - a_j n; its velocity as a point of
 /// i is v_i + w_i x a_i n and as a point of j is v_j - w_j x a_j n. Their
 /// difference is zero for any rigid motion of the pair (a_i + a_j = |x_j - x_i|)
 /// and for rolling without slip.
-#[inline]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn contact_velocity(
+    n: Vec3,
+    a_i: f64,
+    a_j: f64,
+    v_i: Vec3,
+    v_j: Vec3,
+    w_i: Vec3,
+    w_j: Vec3,
+) -> Vec3 {
+    v_j - v_i - (w_i * a_i + w_j * a_j).cross(&n)
+}
+
+/// Kinematics of the pair (i, j) with unit normal `n` from i to j and surface
+/// gap `gap` ([`levers`], [`contact_velocity`]).
 #[allow(clippy::too_many_arguments)]
 pub fn kinematics(
     n: &Vec3,
@@ -38,64 +67,18 @@ pub fn kinematics(
     w_i: &Vec3,
     w_j: &Vec3,
 ) -> Kinematics {
-    let a_i = r_i + 0.5 * gap;
-    let a_j = r_j + 0.5 * gap;
-    let v = v_j - v_i - (w_i * a_i + w_j * a_j).cross(n);
+    let (a_i, a_j, a_roll, r_tors) = levers(r_i, r_j, gap);
     Kinematics {
         a_i,
         a_j,
-        a_roll: 2.0 * a_i * a_j / (a_i + a_j),
-        r_tors: 2.0 * r_i * r_j / (r_i + r_j),
-        v,
+        a_roll,
+        r_tors,
+        v: contact_velocity(*n, a_i, a_j, *v_i, *v_j, *w_i, *w_j),
         w: w_j - w_i,
     }
 }
 
-/// Kinematics of a batch pair twice: with the drift velocities (they advance
-/// the springs, consistently with the positions) and with the integrator's
-/// predicted end-of-step velocities (the dashpots see those).
-#[inline]
-pub fn pair_kinematics(p: &Particles, g: &PairGeom) -> (Kinematics, Kinematics) {
-    let (i, j) = (g.i as usize, g.j as usize);
-    let k = kinematics(
-        &g.n,
-        g.gap,
-        p.radius[i],
-        p.radius[j],
-        &p.vel[i],
-        &p.vel[j],
-        &p.omega[i],
-        &p.omega[j],
-    );
-    let kd = k.with_velocities(
-        &g.n,
-        &p.vel_damp[i],
-        &p.vel_damp[j],
-        &p.omega_damp[i],
-        &p.omega_damp[j],
-    );
-    (k, kd)
-}
-
 impl Kinematics {
-    /// The same pair's kinematics for other velocities, reusing the lever arms
-    /// (the dashpots see the integrator's predicted velocities).
-    #[inline]
-    pub fn with_velocities(
-        &self,
-        n: &Vec3,
-        v_i: &Vec3,
-        v_j: &Vec3,
-        w_i: &Vec3,
-        w_j: &Vec3,
-    ) -> Kinematics {
-        Kinematics {
-            v: v_j - v_i - (w_i * self.a_i + w_j * self.a_j).cross(n),
-            w: w_j - w_i,
-            ..*self
-        }
-    }
-
     /// Normal rate of separation (v . n), m/s (Eq. 7).
     #[inline]
     pub fn normal_rate(&self, n: &Vec3) -> f64 {
@@ -121,23 +104,30 @@ impl Kinematics {
 /// Step 2 of section 2.1.1: rotate a spring onto the plane normal to `n`
 /// and rescale it to its previous magnitude. A spring exactly along `n`
 /// (impossible for small steps) is laid along a fixed tangent direction.
-#[inline]
+/// Written with selects rather than branches (both sides are computed), so
+/// that the loops of the contact models over a chunk of pairs vectorise.
+#[inline(always)]
 pub fn rotate_spring(xi: &Vec3, n: &Vec3) -> Vec3 {
     let m2 = xi.norm_squared();
-    if m2 == 0.0 {
-        return Vec3::zeros();
-    }
     let t = xi - n * xi.dot(n);
     let t2 = t.norm_squared();
-    if t2 > 1e-24 * m2 {
-        t * (m2 / t2).sqrt()
+    let ok = t2 > 1e-24 * m2;
+    // Fallback tangent: n x (x axis), or n x (y axis) when n is near x.
+    let c = if n.x.abs() < 0.9 {
+        Vec3::new(0.0, n.z, -n.y)
     } else {
-        let axis = if n.x.abs() < 0.9 {
-            Vec3::x()
-        } else {
-            Vec3::y()
-        };
-        n.cross(&axis).normalize() * m2.sqrt()
+        Vec3::new(-n.z, 0.0, n.x)
+    };
+    let (dir, s2) = if ok {
+        (t, m2 / t2)
+    } else {
+        (c, m2 / c.norm_squared())
+    };
+    let r = dir * s2.sqrt();
+    if m2 == 0.0 {
+        Vec3::zeros()
+    } else {
+        r
     }
 }
 
@@ -148,8 +138,8 @@ pub fn rotate_spring(xi: &Vec3, n: &Vec3) -> Vec3 {
 /// force `f0 = k xi + eta rate` satisfies |f0| <= `limit_static` (Eq. 13);
 /// otherwise (Eq. 14) the force is `limit_dynamic` along f0 and the spring is
 /// reset so that k xi' + eta rate equals it (Eq. 17 in this sign convention).
-/// Returns (force, stored spring, slipped).
-#[inline]
+/// Returns (force, stored spring, slipped). Branch-free, like [`rotate_spring`].
+#[inline(always)]
 pub fn coulomb_spring(
     xi: Vec3,
     rate: &Vec3,
@@ -160,16 +150,18 @@ pub fn coulomb_spring(
 ) -> (Vec3, Vec3, bool) {
     let f0 = xi * k + rate * eta;
     let m2 = f0.norm_squared();
-    if m2 <= limit_static * limit_static {
-        (f0, xi, false)
+    let slip = m2 > limit_static * limit_static;
+    let f_slip = f0 * (limit_dynamic / m2.sqrt());
+    let xi_slip = (f_slip - rate * eta) / k;
+    if slip {
+        (f_slip, xi_slip, true)
     } else {
-        let f = f0 * (limit_dynamic / m2.sqrt());
-        (f, (f - rate * eta) / k, true)
+        (f0, xi, false)
     }
 }
 
 /// Scalar version of [`coulomb_spring`] for the torsion spring along n.
-#[inline]
+#[inline(always)]
 pub fn coulomb_spring_scalar(
     xi: f64,
     rate: f64,
@@ -179,11 +171,13 @@ pub fn coulomb_spring_scalar(
     limit_dynamic: f64,
 ) -> (f64, f64, bool) {
     let f0 = k * xi + eta * rate;
-    if f0.abs() <= limit_static {
-        (f0, xi, false)
+    let slip = f0.abs() > limit_static;
+    let f = limit_dynamic.copysign(f0);
+    let xi_slip = (f - eta * rate) / k;
+    if slip {
+        (f, xi_slip, true)
     } else {
-        let f = limit_dynamic.copysign(f0);
-        (f, (f - eta * rate) / k, true)
+        (f0, xi, false)
     }
 }
 
@@ -196,31 +190,31 @@ pub fn spring_energy(k_t: f64, k_r: f64, k_o: f64, h: &[f64]) -> f64 {
         + k_o * h[6] * h[6])
 }
 
-/// Apply a pair's forces: `f` (force on i, at its centre for the normal part,
-/// `f_t` at the contact point) and quasi-forces `f_r` (rolling) and `f_o`
-/// (torsion, along n) that only produce torques. j receives the opposites,
-/// with torques that conserve angular momentum about any point.
-#[inline]
+/// Apply a pair's forces to the force and torque arrays: `f_normal` (force on i at its centre) plus `f_t`
+/// (at the contact point) and quasi-forces `f_r` (rolling) and `f_o`
+/// (torsion, along n) that only produce torques, with the lever arms of
+/// [`Kinematics`]. j receives the opposites, with torques that conserve
+/// angular momentum about any point.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn apply_pair(
-    out: &mut ForceAccum,
-    i: usize,
-    j: usize,
+    (force, torque): (&mut [Vec3], &mut [Vec3]),
+    (i, j): (usize, usize),
     n: &Vec3,
-    k: &Kinematics,
+    (a_i, a_j, a_roll, r_tors): (f64, f64, f64, f64),
     f_normal: &Vec3,
     f_t: &Vec3,
     f_r: &Vec3,
     f_o: f64,
 ) {
     let f = f_normal + f_t;
-    out.force[i] += f;
-    out.force[j] -= f;
+    force[i] += f;
+    force[j] -= f;
     let nt = n.cross(f_t);
-    let nr = n.cross(f_r) * k.a_roll;
-    let no = n * (k.r_tors * f_o);
-    out.torque[i] += nt * k.a_i + nr + no;
-    out.torque[j] += nt * k.a_j - nr - no;
+    let nr = n.cross(f_r) * a_roll;
+    let no = n * (r_tors * f_o);
+    torque[i] += nt * a_i + nr + no;
+    torque[j] += nt * a_j - nr - no;
 }
 
 /// Hamaker sphere-sphere potential (Eq. 18) at surface gap `gap >= 0`, J.
@@ -405,6 +399,39 @@ mod tests {
             y += 0.0137;
         }
         assert_eq!(exp_bounded(0.0), 1.0);
+    }
+
+    #[test]
+    fn spring_along_the_normal_is_laid_in_the_tangent_plane() {
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let near_x = Vec3::new(0.95, 0.0, (1.0f64 - 0.95 * 0.95).sqrt());
+        for nn in [n, Vec3::x(), near_x] {
+            let t = rotate_spring(&(nn * 2e-10), &nn);
+            assert!(
+                t.dot(&nn).abs() <= 1e-15 * 2e-10,
+                "{t:?} not tangent to {nn:?}"
+            );
+            assert!((t.norm() - 2e-10).abs() <= 4e-16 * 2e-10);
+            assert_eq!(rotate_spring(&Vec3::zeros(), &nn), Vec3::zeros());
+        }
+    }
+
+    #[test]
+    fn coulomb_spring_static_below_the_limit_and_capped_above() {
+        let (xi, rate, k, eta) = (
+            Vec3::new(1e-10, -2e-10, 0.0),
+            Vec3::new(0.1, 0.2, 0.0),
+            1e4,
+            1e-9,
+        );
+        let f0 = xi * k + rate * eta;
+        let (f, x, slip) = coulomb_spring(xi, &rate, k, eta, 2.0 * f0.norm(), f0.norm());
+        assert!(!slip && f == f0 && x == xi);
+        let (f, x, slip) = coulomb_spring(xi, &rate, k, eta, 0.5 * f0.norm(), 0.4 * f0.norm());
+        assert!(slip && (f.norm() - 0.4 * f0.norm()).abs() <= 1e-15 * f0.norm());
+        assert!(((x * k + rate * eta) - f).norm() <= 1e-15 * f0.norm());
+        let (f, _, slip) = coulomb_spring_scalar(1e-10, 0.1, k, eta, 0.0, 0.0);
+        assert!(slip && f == 0.0);
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod capillary;
 pub mod error;
 pub mod friction;
 pub mod kernels;
+pub mod lanes;
 pub mod necks;
 pub mod vdw;
 

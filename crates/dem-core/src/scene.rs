@@ -308,8 +308,8 @@ impl Scene {
     }
 
     fn fill_batches(&mut self, p: &Particles) {
-        let pos = &p.pos;
-        let rad = &p.radius;
+        let pos = &p.pos[..];
+        let rad = &p.radius[..];
         if self.has_bond_models {
             let b = &mut self.bond_batch.pairs;
             b.clear();
@@ -455,7 +455,7 @@ impl Scene {
         // One scatter of the summed central forces.
         let c = &self.nb_batch.cols;
         let len = c.ij.len();
-        let (radial, force) = (&self.accum.radial[..len], &mut self.accum.force);
+        let (radial, force) = (&self.accum.radial[..len], &mut self.accum.force[..]);
         let (nx, ny, nz) = (&c.nx[..len], &c.ny[..len], &c.nz[..len]);
         for (k, &[i, j]) in c.ij.iter().enumerate() {
             let fr = radial[k];
