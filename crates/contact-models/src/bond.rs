@@ -1,7 +1,7 @@
 //! Elastic bond (sintered neck), paper section 2.1.2, Eqs. 3-12.
 
 use crate::kernels::{rotate_spring, spring_energy};
-use crate::lanes::{Chunk, Col, LANES};
+use crate::lanes::{Chunk, Col, ParticleView, LANES};
 use crate::{check, ParamError};
 use dem_core::{
     ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
@@ -161,11 +161,12 @@ impl PairModel for ElasticBond {
         dt: f64,
     ) {
         let mut chunk = Chunk::default();
+        let view = ParticleView::new(p);
         let mut power = 0.0;
         for part in b.pairs.chunks(LANES) {
             chunk.m = 0;
             for g in part {
-                chunk.push(g, p, &hist);
+                chunk.push(g, &view, &hist);
             }
             power += self.springs(&mut chunk, dt);
             chunk.scatter(&mut hist, out);

@@ -1,7 +1,7 @@
 //! Frictional (non-bonded) contact after Luding (2008), paper section 2.1.3, Eqs. 13-17.
 
 use crate::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring, spring_energy};
-use crate::lanes::{Chunk, Col, LANES};
+use crate::lanes::{Chunk, Col, ParticleView, LANES};
 use crate::{check, ParamError};
 use dem_core::{
     ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
@@ -279,6 +279,7 @@ impl PairModel for LudingFriction {
         dt: f64,
     ) {
         let mut chunk = Chunk::default();
+        let view = ParticleView::new(p);
         let (mut power, mut slip_loss) = (0.0, 0.0);
         let mut contacts = b
             .pairs
@@ -289,7 +290,7 @@ impl PairModel for LudingFriction {
             chunk.m = 0;
             while chunk.m < LANES {
                 match contacts.next() {
-                    Some(g) => chunk.push(g, p, &hist),
+                    Some(g) => chunk.push(g, &view, &hist),
                     None => break,
                 }
             }

@@ -118,12 +118,8 @@ pub fn rotate_spring(xi: &Vec3, n: &Vec3) -> Vec3 {
     } else {
         Vec3::new(-n.z, 0.0, n.x)
     };
-    let (dir, s2) = if ok {
-        (t, m2 / t2)
-    } else {
-        (c, m2 / c.norm_squared())
-    };
-    let r = dir * s2.sqrt();
+    let (dir, dir2) = if ok { (t, t2) } else { (c, c.norm_squared()) };
+    let r = dir * (m2 / dir2).sqrt();
     if m2 == 0.0 {
         Vec3::zeros()
     } else {

@@ -46,6 +46,34 @@ impl Col3 {
     }
 }
 
+/// The per-particle arrays the contact kernels read, all sliced to the
+/// particle count so that one index check covers every access.
+pub struct ParticleView<'a> {
+    /// Particle count.
+    pub n: usize,
+    radius: &'a [f64],
+    vel: &'a [Vec3],
+    omega: &'a [Vec3],
+    vel_damp: &'a [Vec3],
+    omega_damp: &'a [Vec3],
+}
+
+impl<'a> ParticleView<'a> {
+    /// View of `p`.
+    #[inline(always)]
+    pub fn new(p: &'a Particles) -> Self {
+        let n = p.len();
+        Self {
+            n,
+            radius: &p.radius[..n],
+            vel: &p.vel[..n],
+            omega: &p.omega[..n],
+            vel_damp: &p.vel_damp[..n],
+            omega_damp: &p.omega_damp[..n],
+        }
+    }
+}
+
 /// History values per pair that the staged kernels carry (tangential 3,
 /// rolling 3, torsion 1).
 pub const SPRINGS: usize = 7;
@@ -121,9 +149,11 @@ impl Chunk {
     /// Append pair `g` with its kinematics (Eqs. 4-11) and its springs from
     /// record `g.slot` of `hist`.
     #[inline]
-    pub fn push(&mut self, g: &PairGeom, p: &Particles, hist: &HistoryMut<'_>) {
+    pub fn push(&mut self, g: &PairGeom, p: &ParticleView<'_>, hist: &HistoryMut<'_>) {
         let l = self.m;
         let (i, j) = (g.i as usize, g.j as usize);
+        // One check for every indexed access below.
+        assert!(l < LANES && i < p.n && j < p.n);
         let n = g.n;
         let (a_i, a_j, a_roll, r_tors) = levers(p.radius[i], p.radius[j], g.gap);
         self.ids[l] = (g.i, g.j, g.slot);
@@ -196,10 +226,12 @@ impl Chunk {
     pub fn scatter(&self, hist: &mut HistoryMut<'_>, out: &mut ForceAccum) {
         // Slices, not the vectors: stores through them cannot move the
         // vectors' own pointers, so those stay in registers.
-        let (force, torque) = (&mut out.force[..], &mut out.torque[..]);
+        let force = &mut out.force[..];
+        let torque = &mut out.torque[..force.len()];
         let data = &mut hist.data[..];
-        for l in 0..self.m {
+        for l in 0..self.m.min(LANES) {
             let (i, j, slot) = self.ids[l];
+            assert!((i as usize) < force.len() && (j as usize) < force.len());
             let s = slot as usize * hist.width + hist.offset;
             for (v, col) in data[s..s + SPRINGS].iter_mut().zip(&self.h) {
                 *v = col[l];

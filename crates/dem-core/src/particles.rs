@@ -215,7 +215,9 @@ impl Particles {
     pub(crate) fn rotate_orientations(&mut self, dt: f64) {
         for (q, w) in self.orient.iter_mut().zip(&self.omega) {
             let qw = Quaternion::new(0.0, w.x, w.y, w.z) * q.quaternion();
-            *q = UnitQuaternion::new_normalize(q.quaternion() + qw * (0.5 * dt));
+            let u = q.quaternion() + qw * (0.5 * dt);
+            // One division for the four components.
+            *q = UnitQuaternion::new_unchecked(u * (1.0 / u.norm()));
         }
     }
 }

@@ -87,8 +87,10 @@ pub struct Scene {
     has_bond_models: bool,
     /// Whether `nb_batch.cols` holds the pairs and radii of the current list.
     columns_valid: bool,
-    /// Scratch: indices of the listed pairs that need a record this step.
+    /// Listed pairs that may touch before the next list build.
     candidates: Vec<u32>,
+    /// Whether `candidates` was built for the current list.
+    candidates_valid: bool,
 }
 
 impl Scene {
@@ -177,6 +179,7 @@ impl Scene {
             has_bond_models,
             columns_valid: false,
             candidates: Vec::new(),
+            candidates_valid: false,
         })
     }
 
@@ -204,6 +207,7 @@ impl Scene {
     pub fn break_bond(&mut self, k: usize) {
         self.state.bonds.remove(k);
         self.refresh_bonded_flags();
+        self.candidates_valid = false;
     }
 
     /// Largest neighbour-model range (centre distance), m.
@@ -305,6 +309,7 @@ impl Scene {
         c.r_j
             .extend(pairs.iter().map(|&[_, j]| p.radius[j as usize]));
         self.columns_valid = true;
+        self.candidates_valid = false;
     }
 
     fn fill_batches(&mut self, p: &Particles) {
@@ -373,18 +378,25 @@ impl Scene {
         let st = &mut self.state;
         let hist = &mut st.history;
         let bonded = &st.pair_bonded[..len];
-        // Pairs that touch or still hold a record, found without branches
-        // (which would mispredict at every contact), then handled one by one.
+        // Pairs that can touch before the next list build: between builds no
+        // particle moves more than half the skin, so no gap changes by more
+        // than the skin. Found once per build without branches (which would
+        // mispredict at every contact), with the pairs holding a record.
         let cand = &mut self.candidates;
-        cand.clear();
-        cand.resize(len + 1, 0);
-        let slots = &hist.slot_of_pair[..len];
-        let mut m = 0;
-        for k in 0..len {
-            cand[m] = k as u32;
-            m += ((gap[k] < hg) | (slots[k] != NONE)) as usize;
+        if !self.candidates_valid {
+            let lim = hg + st.neighbors.skin * (1.0 + 1e-9);
+            cand.clear();
+            cand.resize(len + 1, 0);
+            let slots = &hist.slot_of_pair[..len];
+            let mut m = 0;
+            for k in 0..len {
+                cand[m] = k as u32;
+                m += ((gap[k] < lim) | (slots[k] != NONE)) as usize;
+            }
+            cand.truncate(m);
+            self.candidates_valid = true;
         }
-        for &k in &cand[..m] {
+        for &k in cand.iter() {
             let k = k as usize;
             let g = gap[k];
             if g < hg {
