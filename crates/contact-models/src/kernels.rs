@@ -254,50 +254,108 @@ pub fn hamaker_potential(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
     }
 }
 
+/// Bits of 2^(j/64), j = 0..63, each correctly rounded (computed with
+/// 60-digit decimal arithmetic and checked against both neighbouring doubles;
+/// the test `exp2_table_is_correctly_rounded` re-checks them).
+const EXP2_64: [u64; 64] = [
+    0x3ff0000000000000,
+    0x3ff02c9a3e778061,
+    0x3ff059b0d3158574,
+    0x3ff0874518759bc8,
+    0x3ff0b5586cf9890f,
+    0x3ff0e3ec32d3d1a2,
+    0x3ff11301d0125b51,
+    0x3ff1429aaea92de0,
+    0x3ff172b83c7d517b,
+    0x3ff1a35beb6fcb75,
+    0x3ff1d4873168b9aa,
+    0x3ff2063b88628cd6,
+    0x3ff2387a6e756238,
+    0x3ff26b4565e27cdd,
+    0x3ff29e9df51fdee1,
+    0x3ff2d285a6e4030b,
+    0x3ff306fe0a31b715,
+    0x3ff33c08b26416ff,
+    0x3ff371a7373aa9cb,
+    0x3ff3a7db34e59ff7,
+    0x3ff3dea64c123422,
+    0x3ff4160a21f72e2a,
+    0x3ff44e086061892d,
+    0x3ff486a2b5c13cd0,
+    0x3ff4bfdad5362a27,
+    0x3ff4f9b2769d2ca7,
+    0x3ff5342b569d4f82,
+    0x3ff56f4736b527da,
+    0x3ff5ab07dd485429,
+    0x3ff5e76f15ad2148,
+    0x3ff6247eb03a5585,
+    0x3ff6623882552225,
+    0x3ff6a09e667f3bcd,
+    0x3ff6dfb23c651a2f,
+    0x3ff71f75e8ec5f74,
+    0x3ff75feb564267c9,
+    0x3ff7a11473eb0187,
+    0x3ff7e2f336cf4e62,
+    0x3ff82589994cce13,
+    0x3ff868d99b4492ed,
+    0x3ff8ace5422aa0db,
+    0x3ff8f1ae99157736,
+    0x3ff93737b0cdc5e5,
+    0x3ff97d829fde4e50,
+    0x3ff9c49182a3f090,
+    0x3ffa0c667b5de565,
+    0x3ffa5503b23e255d,
+    0x3ffa9e6b5579fdbf,
+    0x3ffae89f995ad3ad,
+    0x3ffb33a2b84f15fb,
+    0x3ffb7f76f2fb5e47,
+    0x3ffbcc1e904bc1d2,
+    0x3ffc199bdd85529c,
+    0x3ffc67f12e57d14b,
+    0x3ffcb720dcef9069,
+    0x3ffd072d4a07897c,
+    0x3ffd5818dcfba487,
+    0x3ffda9e603db3285,
+    0x3ffdfc97337b9b5f,
+    0x3ffe502ee78b3ff6,
+    0x3ffea4afa2a490da,
+    0x3ffefa1bee615a27,
+    0x3fff50765b6e4540,
+    0x3fffa7c1819e90d8,
+];
+
 /// exp(y) for |y| <= 700 (clamped outside), within 2 ulp of `f64::exp`,
 /// inlinable and branch-free so that loops over it vectorise (the libm call
-/// dominated the capillary loop). y = k ln2 + r with |r| <= ln2/2 (ln2 split
-/// in two parts so r is exact), exp(r) by its Taylor series to degree 13
-/// (truncation below 1e-17 relative), times 2^k built from bits. k is
-/// rounded by adding and subtracting 1.5 * 2^52, which leaves k in the low
-/// mantissa bits: no float-to-integer conversion, which SSE2 lacks for f64.
+/// dominated the capillary loop). y = (64 k' + j) ln2/64 + r with |r| <=
+/// ln2/128 (ln2/64 split in two parts so r is exact), exp(y) = 2^k' 2^(j/64)
+/// exp(r), 2^(j/64) from a table and exp(r) - 1 by its Taylor series to
+/// degree 6 (truncation below 1e-19 relative). The short series keeps the
+/// dependency chain short, which is what limits the loops over it. k = 64 k' + j
+/// is rounded by adding and subtracting 1.5 * 2^52, which leaves it in the
+/// low mantissa bits: no float-to-integer conversion, which SSE2 lacks for f64.
 #[inline]
 #[allow(clippy::excessive_precision)]
 pub fn exp_bounded(y: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
-                                                // clamp keeps NaN (max/min would not).
+    const INV_LN2_64: f64 = 92.332_482_616_893_66; // 64 / ln2
+                                                   // ln2/64 to 36 significant bits (k * HI is exact for |k| < 2^17), and the rest.
+    const LN2_64_HI: f64 = 0.010_830_424_696_223_417;
+    const LN2_64_LO: f64 = 2.572_804_622_327_669e-14;
+    // clamp keeps NaN (max/min would not).
     let y = y.clamp(-700.0, 700.0);
-    let shifted = y * std::f64::consts::LOG2_E + SHIFT;
+    let shifted = y * INV_LN2_64 + SHIFT;
     let k = shifted - SHIFT;
-    let r = (y - k * LN2_HI) - k * LN2_LO;
-    // Taylor coefficients 1/0! ... 1/13! in Estrin's scheme: pairs, then
-    // powers r^2, r^4, r^8. Its dependency chain is 8 operations deep
-    // against Horner's 28, so the loops over it are not latency-bound.
+    let r = (y - k * LN2_64_HI) - k * LN2_64_LO;
+    // exp(r) - 1, Estrin's scheme.
     let r2 = r * r;
-    let r4 = r2 * r2;
-    let r8 = r4 * r4;
-    let p01 = 1.0 + r;
-    let p23 = 1.0 / 2.0 + r * (1.0 / 6.0);
-    let p45 = 1.0 / 24.0 + r * (1.0 / 120.0);
-    let p67 = 1.0 / 720.0 + r * (1.0 / 5_040.0);
-    let p89 = 1.0 / 40_320.0 + r * (1.0 / 362_880.0);
-    let p1011 = 1.0 / 3_628_800.0 + r * (1.0 / 39_916_800.0);
-    let p1213 = 1.0 / 479_001_600.0 + r * (1.0 / 6_227_020_800.0);
-    let q0 = p01 + r2 * p23;
-    let q1 = p45 + r2 * p67;
-    let q2 = p89 + r2 * p1011;
-    let s0 = q0 + r4 * q1;
-    let s1 = q2 + r4 * p1213;
-    let p = s0 + r8 * s1;
-    // Low bits of `shifted` hold 2^51 + k; move k + 1023 into the exponent field.
-    let e = shifted
-        .to_bits()
-        .wrapping_sub(SHIFT.to_bits())
-        .wrapping_add(1023)
-        << 52;
-    p * f64::from_bits(e)
+    let q1 = 1.0 / 2.0 + r * (1.0 / 6.0);
+    let q2 = 1.0 / 24.0 + r * (1.0 / 120.0);
+    let em1 = r + r2 * (q1 + r2 * (q2 + r2 * (1.0 / 720.0)));
+    // Low bits of `shifted` hold 2^51 + k.
+    let ki = shifted.to_bits().wrapping_sub(SHIFT.to_bits()) as i64;
+    let t = f64::from_bits(EXP2_64[(ki & 63) as usize]);
+    let scale = f64::from_bits(((ki >> 6) + 1023).wrapping_shl(52) as u64);
+    (t + t * em1) * scale
 }
 
 /// Capillary attraction (Eq. 23): psi/2 (1 - tanh(kappa (d - d_cutoff))) at
@@ -378,6 +436,24 @@ mod tests {
             );
         }
         assert!(capillary_force(psi, kappa, dc, 1.0) <= 1e-300 * psi);
+    }
+
+    #[test]
+    fn exp2_table_is_correctly_rounded() {
+        // 2^(j/64) squared is 2^(j/32): within 1 ulp after two roundings, and
+        // within 1 ulp of libm's exp2.
+        for (j, &b) in EXP2_64.iter().enumerate() {
+            let t = f64::from_bits(b);
+            let want = (j as f64 / 64.0).exp2();
+            assert!((t - want).abs() <= f64::EPSILON * want, "entry {j}");
+            if 2 * j < 64 {
+                let t2 = f64::from_bits(EXP2_64[2 * j]);
+                assert!(
+                    (t * t - t2).abs() <= 2.0 * f64::EPSILON * t2,
+                    "entry {j} squared"
+                );
+            }
+        }
     }
 
     #[test]
