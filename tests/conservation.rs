@@ -544,3 +544,73 @@ fn trajectory_does_not_depend_on_verlet_radius_or_rebuild_period() {
     assert_eq!(pos_a, pos_b);
     assert_eq!(omega_a, omega_b);
 }
+
+/// Contact records are searched only among pairs that can touch before the
+/// next list build. A pair approaching head-on through many displacement-
+/// triggered rebuilds must get its record at the first step its gap is
+/// negative and lose it at the first step it is not, also in a scene resumed
+/// mid-interval from a copy of the state (where the search margin doubles).
+#[test]
+fn contacts_are_found_at_the_first_overlapping_step_across_rebuilds_and_resume() {
+    let make = |p: &Particles| {
+        let models: Vec<Box<dyn PairModel>> = vec![Box::new(
+            LudingFriction::new(FrictionParams::default()).unwrap(),
+        )];
+        // Skin 0.5 nm, scheduled rebuild only every 5,000 steps: rebuilds are
+        // triggered by displacement, every 1,250 steps (0.25 nm at 40 m/s).
+        // The gap shrinks by one skin per interval and is 0.45 nm at the build
+        // of step 6,250; the pair touches at step 7,375, before the next build.
+        // The copy resumes at step 6,300 with a gap of 0.43 nm, more than half
+        // the skin: a search margin of half a skin from that state would miss
+        // the contact (checked by mutation, as was a margin below one skin at
+        // a build).
+        Scene::new(models, BondList::default(), 2.0 * R + 0.5e-9, 5000, p).unwrap()
+    };
+    let mut p = particles(
+        vec![Vec3::zeros(), Vec3::new(2.0 * R + 2.95e-9, 0.0, 0.0)],
+        vec![R, R],
+    );
+    p.vel[0] = Vec3::new(40.0, 0.0, 0.0);
+    p.vel[1] = Vec3::new(-40.0, 0.0, 0.0);
+    let mut sc = make(&p);
+    let mut vv = VelocityVerlet;
+    let gap = |p: &Particles| (p.pos[1] - p.pos[0]).norm() - 2.0 * R;
+    let (mut touched, mut resumed) = (0, None);
+    for step in 0..40_000 {
+        if step == 6_300 {
+            // A copy resumed from here, between two builds.
+            let mut q = particles(p.pos.clone(), p.radius.clone());
+            (q.vel, q.omega, q.orient) = (p.vel.clone(), p.omega.clone(), p.orient.clone());
+            (q.force, q.torque) = (p.force.clone(), p.torque.clone());
+            let mut s2 = make(&q);
+            s2.restore(sc.state.clone()).unwrap();
+            resumed = Some((q, s2));
+        }
+        vv.step(&mut p, &mut sc, DT).unwrap();
+        assert_eq!(
+            sc.contact_count(),
+            usize::from(gap(&p) < 0.0),
+            "step {step}"
+        );
+        touched += usize::from(gap(&p) < 0.0);
+        if let Some((q, s2)) = resumed.as_mut() {
+            vv.step(q, s2, DT).unwrap();
+            assert_eq!(
+                s2.contact_count(),
+                usize::from(gap(q) < 0.0),
+                "resumed, step {step}"
+            );
+            assert_eq!(p.pos, q.pos, "resumed, step {step}");
+        }
+    }
+    assert!(
+        sc.state.neighbors.builds > 10,
+        "{} builds",
+        sc.state.neighbors.builds
+    );
+    assert!(
+        touched > 0 && gap(&p) > 0.0,
+        "the pair must collide and separate"
+    );
+    assert!(resumed.is_some());
+}

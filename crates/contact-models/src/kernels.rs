@@ -177,7 +177,7 @@ pub fn coulomb_spring_scalar(
     }
 }
 
-/// Energy of the tangential (h[0..3]), rolling (h[3..6]) and torsion (h[6])
+/// Energy of the tangential (`h[0..3]`), rolling (`h[3..6]`) and torsion (`h[6]`)
 /// springs of a history record, (1/2) k |xi|^2 each, J.
 #[inline]
 pub fn spring_energy(k_t: f64, k_r: f64, k_o: f64, h: &[f64]) -> f64 {

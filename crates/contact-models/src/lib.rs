@@ -1,6 +1,8 @@
 //! The paper's pair interaction models (section 2.1), each a set of pure
 //! `#[inline]` force laws in [`kernels`] plus a struct that validates its
-//! coefficients and implements [`dem_core::PairModel`] over a batch.
+//! coefficients and implements [`dem_core::PairModel`] over a batch. The
+//! contact laws (bond, friction) run over chunks of pairs gathered by
+//! [`lanes`], so that consecutive pairs are computed side by side.
 //!
 //! Conventions: the unit normal `n` points from particle i to particle j;
 //! every force computed is the force on i, and j receives its opposite.

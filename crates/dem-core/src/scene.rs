@@ -89,8 +89,11 @@ pub struct Scene {
     columns_valid: bool,
     /// Listed pairs that may touch before the next list build.
     candidates: Vec<u32>,
-    /// Whether `candidates` was built for the current list.
+    /// Whether `candidates` holds the pairs for the current list.
     candidates_valid: bool,
+    /// Gap margin for the next candidate search, m: the skin right after a
+    /// build, twice the skin otherwise (see `fill_batches`).
+    candidate_margin: f64,
 }
 
 impl Scene {
@@ -180,6 +183,7 @@ impl Scene {
             columns_valid: false,
             candidates: Vec::new(),
             candidates_valid: false,
+            candidate_margin: 2.0 * (verlet_radius - max_range),
         })
     }
 
@@ -200,6 +204,7 @@ impl Scene {
         }
         self.state = state;
         self.columns_valid = false;
+        self.invalidate_candidates(false);
         Ok(())
     }
 
@@ -207,7 +212,7 @@ impl Scene {
     pub fn break_bond(&mut self, k: usize) {
         self.state.bonds.remove(k);
         self.refresh_bonded_flags();
-        self.candidates_valid = false;
+        self.invalidate_candidates(false);
     }
 
     /// Largest neighbour-model range (centre distance), m.
@@ -289,6 +294,7 @@ impl Scene {
             st.history.remap(&old, &st.neighbors.pairs);
             self.refresh_bonded_flags();
             self.columns_valid = false;
+            self.invalidate_candidates(true);
         }
         if !self.columns_valid {
             self.refresh_columns(p);
@@ -309,7 +315,14 @@ impl Scene {
         c.r_j
             .extend(pairs.iter().map(|&[_, j]| p.radius[j as usize]));
         self.columns_valid = true;
+    }
+
+    /// Search the contact candidates again at the next evaluation. `at_build`:
+    /// the positions are those the neighbour list was just built at.
+    fn invalidate_candidates(&mut self, at_build: bool) {
         self.candidates_valid = false;
+        let skin = self.state.neighbors.skin;
+        self.candidate_margin = if at_build { skin } else { 2.0 * skin };
     }
 
     fn fill_batches(&mut self, p: &Particles) {
@@ -378,13 +391,15 @@ impl Scene {
         let st = &mut self.state;
         let hist = &mut st.history;
         let bonded = &st.pair_bonded[..len];
-        // Pairs that can touch before the next list build: between builds no
-        // particle moves more than half the skin, so no gap changes by more
-        // than the skin. Found once per build without branches (which would
-        // mispredict at every contact), with the pairs holding a record.
+        // Pairs that can touch before the next list build: no particle moves
+        // more than half the skin from where the list was built, so from the
+        // build on no gap changes by more than the skin (by twice the skin
+        // from any later state: a resume, a broken bond). Found once, without
+        // branches (which would mispredict at every contact), with the pairs
+        // holding a record.
         let cand = &mut self.candidates;
         if !self.candidates_valid {
-            let lim = hg + st.neighbors.skin * (1.0 + 1e-9);
+            let lim = hg + self.candidate_margin * (1.0 + 1e-9);
             cand.clear();
             cand.resize(len + 1, 0);
             let slots = &hist.slot_of_pair[..len];
