@@ -129,6 +129,8 @@ impl ElasticBond {
 
 /// History values per bond.
 pub const BOND_HISTORY: usize = 7;
+// The staged kernels carry exactly these springs.
+const _: () = assert!(BOND_HISTORY == crate::lanes::SPRINGS);
 
 impl PairModel for ElasticBond {
     fn name(&self) -> &'static str {

@@ -100,6 +100,8 @@ fn spring_loss(
 
 /// History values per contact: tangential (3), rolling (3), torsion (1).
 pub const FRICTION_HISTORY: usize = 7;
+// The staged kernels carry exactly these springs.
+const _: () = assert!(FRICTION_HISTORY == crate::lanes::SPRINGS);
 
 /// Luding's frictional contact: active only while two unbonded particles
 /// overlap and the normal force is repulsive; each of the tangential, rolling
