@@ -1,7 +1,7 @@
 //! Elastic bond (sintered neck), paper section 2.1.2, Eqs. 3-12.
 
 use crate::kernels::{rotate_spring, spring_energy};
-use crate::lanes::{Chunk, Col, ParticleView, LANES};
+use crate::lanes::{run_chunks, Chunk, Col, LANES};
 use crate::{check, ParamError};
 use dem_core::{
     ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
@@ -162,17 +162,9 @@ impl PairModel for ElasticBond {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let mut chunk = Chunk::default();
-        let view = ParticleView::new(p);
-        let mut power = 0.0;
-        for part in b.pairs.chunks(LANES) {
-            chunk.m = 0;
-            for g in part {
-                chunk.push(g, &view, &hist);
-            }
-            power += self.springs(&mut chunk, dt);
-            chunk.scatter(&mut hist, out);
-        }
+        let (power, _) = run_chunks(b.pairs.iter(), p, &mut hist, out, |c| {
+            (self.springs(c, dt), 0.0)
+        });
         out.power += power;
     }
 

@@ -1,7 +1,7 @@
 //! Frictional (non-bonded) contact after Luding (2008), paper section 2.1.3, Eqs. 13-17.
 
 use crate::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring, spring_energy};
-use crate::lanes::{Chunk, Col, ParticleView, LANES};
+use crate::lanes::{run_chunks, Chunk, Col, LANES};
 use crate::{check, ParamError};
 use dem_core::{
     ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
@@ -280,27 +280,8 @@ impl PairModel for LudingFriction {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let mut chunk = Chunk::default();
-        let view = ParticleView::new(p);
-        let (mut power, mut slip_loss) = (0.0, 0.0);
-        let mut contacts = b
-            .pairs
-            .iter()
-            .filter(|g| !g.bonded && g.gap < 0.0)
-            .peekable();
-        while contacts.peek().is_some() {
-            chunk.m = 0;
-            while chunk.m < LANES {
-                match contacts.next() {
-                    Some(g) => chunk.push(g, &view, &hist),
-                    None => break,
-                }
-            }
-            let (pw, loss) = self.springs(&mut chunk, dt);
-            power += pw;
-            slip_loss += loss;
-            chunk.scatter(&mut hist, out);
-        }
+        let contacts = b.pairs.iter().filter(|g| !g.bonded && g.gap < 0.0);
+        let (power, slip_loss) = run_chunks(contacts, p, &mut hist, out, |c| self.springs(c, dt));
         out.power += power;
         out.dissipated += slip_loss;
     }

@@ -48,9 +48,9 @@ impl Col3 {
 
 /// The per-particle arrays the contact kernels read, all sliced to the
 /// particle count so that one index check covers every access.
-pub struct ParticleView<'a> {
+struct ParticleView<'a> {
     /// Particle count.
-    pub n: usize,
+    n: usize,
     radius: &'a [f64],
     vel: &'a [Vec3],
     omega: &'a [Vec3],
@@ -61,7 +61,7 @@ pub struct ParticleView<'a> {
 impl<'a> ParticleView<'a> {
     /// View of `p`.
     #[inline(always)]
-    pub fn new(p: &'a Particles) -> Self {
+    fn new(p: &'a Particles) -> Self {
         let n = p.len();
         Self {
             n,
@@ -72,6 +72,37 @@ impl<'a> ParticleView<'a> {
             omega_damp: &p.omega_damp[..n],
         }
     }
+}
+
+/// Run a contact law over `pairs` in chunks of [`LANES`]: gather each chunk,
+/// let `springs` compute it, scatter it, all in pair order. `springs` returns
+/// the chunk's (dashpot power, slip loss); their sums over the chunks are returned.
+#[inline(always)]
+pub fn run_chunks<'a>(
+    pairs: impl Iterator<Item = &'a PairGeom>,
+    p: &Particles,
+    hist: &mut HistoryMut<'_>,
+    out: &mut ForceAccum,
+    mut springs: impl FnMut(&mut Chunk) -> (f64, f64),
+) -> (f64, f64) {
+    let mut chunk = Chunk::default();
+    let view = ParticleView::new(p);
+    let (mut power, mut loss) = (0.0, 0.0);
+    let mut pairs = pairs.peekable();
+    while pairs.peek().is_some() {
+        chunk.m = 0;
+        while chunk.m < LANES {
+            match pairs.next() {
+                Some(g) => chunk.push(g, &view, hist),
+                None => break,
+            }
+        }
+        let (pw, ls) = springs(&mut chunk);
+        power += pw;
+        loss += ls;
+        chunk.scatter(hist, out);
+    }
+    (power, loss)
 }
 
 /// History values per pair that the staged kernels carry (tangential 3,
@@ -149,7 +180,7 @@ impl Chunk {
     /// Append pair `g` with its kinematics (Eqs. 4-11) and its springs from
     /// record `g.slot` of `hist`.
     #[inline]
-    pub fn push(&mut self, g: &PairGeom, p: &ParticleView<'_>, hist: &HistoryMut<'_>) {
+    fn push(&mut self, g: &PairGeom, p: &ParticleView<'_>, hist: &HistoryMut<'_>) {
         let l = self.m;
         let (i, j) = (g.i as usize, g.j as usize);
         // One check for every indexed access below.
@@ -223,7 +254,7 @@ impl Chunk {
     /// in use: `n f_n + f_t` on i (`f_t` at the contact point), the
     /// opposite on j, with torques that conserve angular momentum.
     #[inline]
-    pub fn scatter(&self, hist: &mut HistoryMut<'_>, out: &mut ForceAccum) {
+    fn scatter(&self, hist: &mut HistoryMut<'_>, out: &mut ForceAccum) {
         // Slices, not the vectors: stores through them cannot move the
         // vectors' own pointers, so those stay in registers.
         let force = &mut out.force[..];
