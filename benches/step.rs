@@ -6,7 +6,7 @@
 //!
 //! Run: `cargo bench --bench step`. Results in docs/PERFORMANCE.md.
 
-use common::{build, compacted, tiled};
+use common::{build, compacted, tiled, Set};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dem_core::{Integrator, VelocityVerlet};
 
@@ -14,20 +14,20 @@ mod common;
 
 fn bench_steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("step");
-    for &(name, copies, capillary) in &[
-        ("n150_restructuring_set", 1usize, true),
-        ("n150_bond_friction_vdw", 1, false),
-        ("n150_compacted_no_necks", 0, true),
-        ("n1500_restructuring_set", 10, true),
-        ("n15000_restructuring_set", 100, true),
+    for &(name, copies, set) in &[
+        ("n150_restructuring_set", 1usize, Set::Restructuring),
+        ("n150_bond_friction_vdw", 1, Set::BondFrictionVdw),
+        ("n150_compacted_no_necks", 0, Set::Restructuring),
+        ("n1500_restructuring_set", 10, Set::Restructuring),
+        ("n15000_restructuring_set", 100, Set::Restructuring),
     ] {
         // copies = 0: the compacted aggregate without necks.
         let (mut p, mut sc) = if copies == 0 {
             let (pos, rad) = compacted();
-            build(pos, rad, capillary, 0.0)
+            build(pos, rad, set, 0.0)
         } else {
             let (pos, rad) = tiled(copies);
-            build(pos, rad, capillary, 0.7)
+            build(pos, rad, set, 0.7)
         };
         g.throughput(Throughput::Elements(p.len() as u64));
         if copies >= 100 {

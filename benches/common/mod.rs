@@ -51,9 +51,39 @@ pub fn compacted() -> (Vec<Vec3>, Vec<f64>) {
     (p, r)
 }
 
-/// The scene over `pos`, `rad` with `necking` of the touching pairs bonded,
-/// bond + friction + vdW (+ capillary), after 2,000 warm-up steps.
-pub fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool, necking: f64) -> (Particles, Scene) {
+/// Which models a benchmark scene holds, and its Verlet radius.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(dead_code)] // each of the bench and the profiling example uses a subset
+pub enum Set {
+    /// Bond + friction + van der Waals + capillary, Verlet radius 70 nm.
+    Restructuring,
+    /// Bond + friction + van der Waals, Verlet radius 42 nm (deposition, indentation).
+    BondFrictionVdw,
+    /// The restructuring set without the capillary model, still at 70 nm:
+    /// what the capillary law costs.
+    NoCapillary,
+    /// Bond + friction alone, Verlet radius 30 nm: the step with no central
+    /// forces, what the contact laws and the integrator cost.
+    ContactLaws,
+}
+
+impl Set {
+    /// Parse a profiling-example argument.
+    #[allow(dead_code)]
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "restructuring" => Self::Restructuring,
+            "bond-friction-vdw" => Self::BondFrictionVdw,
+            "no-capillary" => Self::NoCapillary,
+            "contact-laws" => Self::ContactLaws,
+            _ => return None,
+        })
+    }
+}
+
+/// The scene over `pos`, `rad` with `necking` of the touching pairs bonded
+/// and the models of `set`, after 2,000 warm-up steps.
+pub fn build(pos: Vec<Vec3>, rad: Vec<f64>, set: Set, necking: f64) -> (Particles, Scene) {
     let p = Particles::new(pos, rad, 1700.0, Inertia::Solid).unwrap();
     let (necks, _) = select_necks(
         &p.pos,
@@ -70,15 +100,19 @@ pub fn build(pos: Vec<Vec3>, rad: Vec<f64>, capillary: bool, necking: f64) -> (P
     let mut models: Vec<Box<dyn PairModel>> = vec![
         Box::new(ElasticBond::new(BondParams::default()).unwrap()),
         Box::new(LudingFriction::new(FrictionParams::default()).unwrap()),
-        Box::new(Hamaker::new(VdwParams::default()).unwrap()),
     ];
-    let verlet = if capillary {
+    if set != Set::ContactLaws {
+        models.push(Box::new(Hamaker::new(VdwParams::default()).unwrap()));
+    }
+    if set == Set::Restructuring {
         models.push(Box::new(
             Capillary::new(CapillaryParams::default()).unwrap(),
         ));
-        70e-9
-    } else {
-        42e-9
+    }
+    let verlet = match set {
+        Set::Restructuring | Set::NoCapillary => 70e-9,
+        Set::BondFrictionVdw => 42e-9,
+        Set::ContactLaws => 30e-9,
     };
     let mut sc = Scene::new(models, bonds, verlet, 20, &p).unwrap();
     let mut p = p;
