@@ -3,9 +3,7 @@
 use crate::kernels::{rotate_spring, spring_energy};
 use crate::lanes::{run_chunks, Chunk, Col, LANES};
 use crate::{check, ParamError};
-use dem_core::{
-    ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
-};
+use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles};
 use serde::{Deserialize, Serialize};
 
 /// Bond coefficients (TOML section `[bond]`): stiffness k (N/m) and damping
@@ -145,14 +143,7 @@ impl PairModel for ElasticBond {
     fn history_len(&self) -> usize {
         BOND_HISTORY
     }
-    fn stiffness(&self) -> Stiffness {
-        Stiffness {
-            normal: self.p.k_n,
-            tangential: self.p.k_t,
-            rolling: self.p.k_r,
-            torsion: self.p.k_o,
-        }
-    }
+    spring_dashpot_coefficients!();
 
     fn accumulate(
         &self,

@@ -3,9 +3,7 @@
 use crate::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring, spring_energy};
 use crate::lanes::{run_chunks, Chunk, Col, LANES};
 use crate::{check, ParamError};
-use dem_core::{
-    ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles, Stiffness,
-};
+use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles};
 use serde::{Deserialize, Serialize};
 
 /// Contact coefficients (TOML section `[friction]`). `mu_*` are static
@@ -263,14 +261,7 @@ impl PairModel for LudingFriction {
         let c = &self.p;
         spring_energy(c.k_t, c.k_r, c.k_o, h)
     }
-    fn stiffness(&self) -> Stiffness {
-        Stiffness {
-            normal: self.p.k_n,
-            tangential: self.p.k_t,
-            rolling: self.p.k_r,
-            torsion: self.p.k_o,
-        }
-    }
+    spring_dashpot_coefficients!();
 
     fn accumulate(
         &self,

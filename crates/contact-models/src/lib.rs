@@ -11,6 +11,30 @@
 //! only for `n` pointing from j to i.
 #![warn(missing_docs)]
 
+/// `PairModel::stiffness` and `PairModel::damping` of a model whose
+/// parameters `self.p` carry `k_n`, `k_t`, `k_r`, `k_o` and `gamma_n` ...
+/// `gamma_o` (the bond and the frictional contact).
+macro_rules! spring_dashpot_coefficients {
+    () => {
+        fn stiffness(&self) -> dem_core::Stiffness {
+            dem_core::Stiffness {
+                normal: self.p.k_n,
+                tangential: self.p.k_t,
+                rolling: self.p.k_r,
+                torsion: self.p.k_o,
+            }
+        }
+        fn damping(&self) -> dem_core::Damping {
+            dem_core::Damping {
+                normal: self.p.gamma_n,
+                tangential: self.p.gamma_t,
+                rolling: self.p.gamma_r,
+                torsion: self.p.gamma_o,
+            }
+        }
+    };
+}
+
 pub mod bond;
 pub mod capillary;
 pub mod error;

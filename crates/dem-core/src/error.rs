@@ -37,6 +37,16 @@ pub enum CoreError {
         /// The model's range (centre distance, m).
         range: f64,
     },
+    /// The time step exceeds the integrator's critical time step for the scene.
+    #[error("time step dt = {dt:e} s exceeds the critical time step {critical:e} s of {integrator} for the stiffest spring-dashpot")]
+    TimeStepTooLarge {
+        /// The requested time step, s.
+        dt: f64,
+        /// The critical time step ([`crate::Scene::critical_dt`]), s.
+        critical: f64,
+        /// The integrator's name.
+        integrator: &'static str,
+    },
     /// Array lengths disagree.
     #[error("{what}: expected {expected} entries, got {got}")]
     Length {

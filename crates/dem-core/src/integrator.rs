@@ -16,6 +16,27 @@ pub trait Integrator: Send + Sync {
     fn order(&self) -> u32;
     /// Largest stable `omega * dt` for an undamped harmonic oscillator.
     fn stability_limit(&self) -> f64;
+    /// Largest stable `lambda * dt` for a pure dashpot (x'' = -lambda x').
+    fn damping_limit(&self) -> f64;
+    /// Whether a step is stable for x'' = -omega^2 x - lambda x' at
+    /// `w = omega dt`, `h = lambda dt` (see [`crate::stability`]).
+    fn oscillator_stable(&self, w: f64, h: f64) -> bool;
+    /// Largest stable dt for that damped oscillator, s.
+    fn oscillator_critical_dt(&self, omega: f64, lambda: f64) -> f64 {
+        let mut bracket = f64::INFINITY;
+        if omega > 0.0 {
+            bracket = bracket.min(self.stability_limit() / omega);
+        }
+        if lambda > 0.0 {
+            bracket = bracket.min(self.damping_limit() / lambda);
+        }
+        crate::stability::bisect_critical_dt(
+            |w, h| self.oscillator_stable(w, h),
+            omega,
+            lambda,
+            bracket,
+        )
+    }
     /// Advance the state by one step of `dt` seconds.
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError>;
 }
@@ -40,8 +61,9 @@ fn drift(p: &mut Particles, dt: f64) {
 
 /// Velocity Verlet (kick-drift-kick) for translation and rotation: second
 /// order, symplectic for conservative forces, energy error bounded by about
-/// (omega dt)^2 / 8 relative, no secular drift. Stable for omega dt < 2.
-/// Dashpots see the end-of-step velocity predicted from the half-step
+/// (omega dt)^2 / 8 relative, no secular drift. Stable for omega dt < 2
+/// undamped and lambda dt < 1 for a pure dashpot (damping rate lambda), with
+/// the region between from Jury's test ([`crate::stability`]). Dashpots see the end-of-step velocity predicted from the half-step
 /// velocity and the previous acceleration, v + a dt/2, which keeps damping
 /// (and the dissipated-work balance) second order; the plain half-step
 /// velocity would make both first order.
@@ -58,6 +80,12 @@ impl Integrator for VelocityVerlet {
     fn stability_limit(&self) -> f64 {
         2.0
     }
+    fn damping_limit(&self) -> f64 {
+        1.0
+    }
+    fn oscillator_stable(&self, w: f64, h: f64) -> bool {
+        crate::stability::velocity_verlet_stable(w, h)
+    }
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
         scene.ensure_forces(p);
         kick(p, 0.5 * dt);
@@ -73,7 +101,8 @@ impl Integrator for VelocityVerlet {
 
 /// Semi-implicit (symplectic) Euler: kick with the current forces, then
 /// drift with the new velocities. First order, symplectic (bounded energy
-/// error of order omega dt), stable for omega dt < 2. One force evaluation
+/// error of order omega dt), stable for (omega dt)^2 + 2 lambda dt < 4 (omega dt
+/// < 2 undamped, lambda dt < 2 for a pure dashpot). One force evaluation
 /// per step, like velocity Verlet; kept for the speed/accuracy comparison.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SemiImplicitEuler;
@@ -87,6 +116,12 @@ impl Integrator for SemiImplicitEuler {
     }
     fn stability_limit(&self) -> f64 {
         2.0
+    }
+    fn damping_limit(&self) -> f64 {
+        2.0
+    }
+    fn oscillator_stable(&self, w: f64, h: f64) -> bool {
+        crate::stability::semi_implicit_euler_stable(w, h)
     }
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
         scene.ensure_forces(p);

@@ -17,13 +17,14 @@ pub mod model;
 pub mod neighbor;
 pub mod particles;
 pub mod scene;
+pub mod stability;
 
 pub use batch::{PairBatch, PairGeom};
 pub use bonds::BondList;
 pub use error::{CoreError, StepError};
 pub use history::PairHistory;
 pub use integrator::{Integrator, SemiImplicitEuler, VelocityVerlet};
-pub use model::{ForceAccum, HistoryMut, HistoryRef, PairModel, PairSource, Stiffness};
+pub use model::{Damping, ForceAccum, HistoryMut, HistoryRef, PairModel, PairSource, Stiffness};
 pub use neighbor::NeighborList;
 pub use particles::{Inertia, Particles};
 pub use scene::{EnergyReport, Quadrature, Scene, SceneState};

@@ -108,6 +108,19 @@ pub struct Stiffness {
     pub torsion: f64,
 }
 
+/// Dashpot coefficients of a model, for the critical time-step estimate.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Damping {
+    /// Normal dashpot, kg/s.
+    pub normal: f64,
+    /// Tangential dashpot, kg/s.
+    pub tangential: f64,
+    /// Rolling dashpot, kg/s.
+    pub rolling: f64,
+    /// Torsion dashpot, kg/s.
+    pub torsion: f64,
+}
+
 /// A pair force law evaluated over a whole batch: one virtual call per model
 /// per step. Forces and torques are equal and opposite (Newton's third law) and
 /// conserve angular momentum; implementors test that.
@@ -145,6 +158,11 @@ pub trait PairModel: Send + Sync {
     /// Spring stiffnesses, for the stability limit.
     fn stiffness(&self) -> Stiffness {
         Stiffness::default()
+    }
+
+    /// Dashpot coefficients, for the stability limit.
+    fn damping(&self) -> Damping {
+        Damping::default()
     }
 
     /// Add this model's forces and torques for every applicable pair of

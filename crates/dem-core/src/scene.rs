@@ -3,8 +3,8 @@
 use crate::history::NONE;
 use crate::model::{HistoryMut, HistoryRef, Stiffness};
 use crate::{
-    BondList, CoreError, ForceAccum, NeighborList, PairBatch, PairGeom, PairHistory, PairModel,
-    PairSource, Particles, StepError,
+    stability, BondList, CoreError, ForceAccum, Integrator, NeighborList, PairBatch, PairGeom,
+    PairHistory, PairModel, PairSource, Particles, StepError,
 };
 use serde::{Deserialize, Serialize};
 
@@ -233,14 +233,73 @@ impl Scene {
             })
     }
 
+    /// Critical time step of `integrator` for the scene's springs and
+    /// dashpots, s. For each degree of freedom (normal, tangential, rolling,
+    /// torsion), one spring-dashpot between two of the lightest particles has
+    /// omega^2 = k s and lambda = gamma s ([`stability::pair_inverse_mass`]);
+    /// a network multiplies both by its [`stability::network_factor`]: the
+    /// bond graph for bond models, [`stability::MAX_CONTACTS`] for the
+    /// neighbour models (frictional contacts come and go). The result is the
+    /// smallest [`Integrator::oscillator_critical_dt`] over the four. The
+    /// paper's bond dashpots are strongly overdamped, so with necks they, not
+    /// the springs, set the limit. The bound is conservative: a scene's
+    /// actual limit is at or above it.
+    pub fn critical_dt(&self, p: &Particles, integrator: &dyn Integrator) -> f64 {
+        let bonds = stability::network_factor(p.len(), &self.state.bonds.pairs);
+        let (mut k, mut g) = ([0.0f64; 4], [0.0f64; 4]);
+        for m in &self.models {
+            let f = match m.source() {
+                PairSource::Bonds => bonds,
+                PairSource::Neighbours => stability::MAX_CONTACTS,
+            };
+            let (ks, gs) = (m.stiffness(), m.damping());
+            let ks = [ks.normal, ks.tangential, ks.rolling, ks.torsion];
+            let gs = [gs.normal, gs.tangential, gs.rolling, gs.torsion];
+            for d in 0..4 {
+                k[d] += f * ks[d];
+                g[d] += f * gs[d];
+            }
+        }
+        let s = stability::pair_inverse_mass(p);
+        (0..4)
+            .map(|d| integrator.oscillator_critical_dt((k[d] * s[d]).sqrt(), g[d] * s[d]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// [`Scene::critical_dt`], or an error naming both when `dt` exceeds it
+    /// (or is not a positive finite number).
+    pub fn check_time_step(
+        &self,
+        p: &Particles,
+        integrator: &dyn Integrator,
+        dt: f64,
+    ) -> Result<f64, CoreError> {
+        let critical = self.critical_dt(p, integrator);
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(CoreError::BadParameter {
+                name: "dt",
+                value: dt,
+                reason: "the time step must be a positive finite number of seconds",
+            });
+        }
+        if dt > critical {
+            return Err(CoreError::TimeStepTooLarge {
+                dt,
+                critical,
+                integrator: integrator.name(),
+            });
+        }
+        Ok(critical)
+    }
+
     /// Largest angular frequency of one spring of the scene acting between
     /// two of the lightest particles, rad/s: sqrt(k / m_eff) with the
     /// effective inverse mass of each degree of freedom (rotation included
     /// through the lever arm r and inertia I). This is the undamped one-pair
     /// bound used by the conservation tests; strong dashpots and particles
     /// with several springs lower the stable time step below
-    /// `stability_limit / max_pair_frequency` (the restructure scene applies
-    /// a network- and damping-aware estimate before it runs).
+    /// `stability_limit / max_pair_frequency` ([`Scene::critical_dt`] accounts
+    /// for both).
     pub fn max_pair_frequency(&self, p: &Particles) -> f64 {
         let k = self.stiffness();
         let mut w2: f64 = 0.0;

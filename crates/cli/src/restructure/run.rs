@@ -7,7 +7,7 @@ use super::config::{ColumnsCfg, Config, UnitsCfg};
 use super::outputs::{self, Morph, Row, Snapshot};
 use crate::output::{write_atomic, CliError};
 use contact_models::{select_necks, Capillary, ElasticBond, Hamaker, LudingFriction, NeckRule};
-use dem_core::{BondList, Integrator, PairModel, Particles, Scene, VelocityVerlet};
+use dem_core::{BondList, CoreError, Integrator, PairModel, Particles, Scene, VelocityVerlet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -133,135 +133,6 @@ fn spring_critical_dt(scene: &Scene, p: &Particles) -> f64 {
     }
 }
 
-/// Whether velocity Verlet, as dem-core implements it (dashpots see the
-/// predicted velocity v + a dt / 2), is stable for x'' = -w^2 x - l v at
-/// `w = omega dt`, `h = lambda dt`. The step is linear in (x / dt, v, a dt):
-/// its amplification matrix must have every eigenvalue inside the unit
-/// circle (Jury's test on the characteristic cubic, see the `verlet_stable`
-/// tests for the known limits omega dt = 2 and lambda dt = 1).
-fn verlet_stable(w: f64, h: f64) -> bool {
-    let w2 = w * w;
-    let m = [
-        [1.0, 1.0, 0.5],
-        [-0.5 * w2, 1.0 - 0.5 * (w2 + h), 0.5 - 0.25 * w2 - 0.5 * h],
-        [-w2, -w2 - h, -0.5 * w2 - h],
-    ];
-    let tr = m[0][0] + m[1][1] + m[2][2];
-    let minors = (m[0][0] * m[1][1] - m[0][1] * m[1][0])
-        + (m[0][0] * m[2][2] - m[0][2] * m[2][0])
-        + (m[1][1] * m[2][2] - m[1][2] * m[2][1]);
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    // p(z) = z^3 + a2 z^2 + a1 z + a0
-    let (a2, a1, a0) = (-tr, minors, -det);
-    let p1 = 1.0 + a2 + a1 + a0;
-    let pm1 = -1.0 + a2 - a1 + a0;
-    // Non-strict with a rounding tolerance: undamped springs put the
-    // eigenvalues on the unit circle, which is bounded (stable).
-    let eps = 1e-12;
-    p1 > -eps
-        && pm1 < eps
-        && a0.abs() <= 1.0 + eps
-        && (a0 * a0 - 1.0).abs() >= (a0 * a2 - a1).abs() - eps
-}
-
-/// Largest stable dt for one spring-dashpot of angular frequency `omega`
-/// (rad/s) and damping rate `lambda` (1/s), by bisection.
-fn oscillator_critical_dt(omega: f64, lambda: f64) -> f64 {
-    if omega <= 0.0 && lambda <= 0.0 {
-        return f64::INFINITY;
-    }
-    // Springs alone are stable below 2 / omega, dashpots alone below 1 / lambda.
-    let mut hi = f64::INFINITY;
-    if omega > 0.0 {
-        hi = hi.min(2.0 / omega);
-    }
-    if lambda > 0.0 {
-        hi = hi.min(1.0 / lambda);
-    }
-    hi *= 1.0 + 1e-9;
-    let mut lo = 0.0;
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if verlet_stable(omega * mid, lambda * mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
-}
-
-/// Largest number of equal spheres touching one sphere (the kissing number):
-/// bounds the contacts per particle.
-const MAX_CONTACTS: f64 = 12.0;
-
-/// Anderson-Morley bound on the largest eigenvalue of the graph Laplacian,
-/// max over edges of deg(i) + deg(j), divided by its value 2 for a single pair:
-/// how much stiffer (and more damped) the stiffest collective mode of a
-/// network of identical springs is than one isolated pair.
-fn network_factor(n: usize, edges: &[[u32; 2]]) -> f64 {
-    let mut deg = vec![0u32; n];
-    for &[i, j] in edges {
-        deg[i as usize] += 1;
-        deg[j as usize] += 1;
-    }
-    edges
-        .iter()
-        .map(|&[i, j]| (deg[i as usize] + deg[j as usize]) as f64 / 2.0)
-        .fold(0.0, f64::max)
-}
-
-/// Critical time step with the dashpots and the network included. For each
-/// degree of freedom (normal, tangential, rolling, torsion), the effective
-/// inverse mass `s` of two of the lightest particles (as in
-/// `Scene::max_pair_frequency`) gives omega^2 = k s and lambda = gamma s for
-/// one pair; a network multiplies both by its [`network_factor`]: the bond
-/// graph for the necks, `MAX_CONTACTS` (every sphere touching 12 others) for
-/// the frictional contacts, which come and go. The paper's bond dashpots are
-/// strongly overdamped, so they, not the springs, set the limit with necks.
-fn critical_dt(cfg: &Config, bonds: &[[u32; 2]], p: &Particles) -> f64 {
-    critical_dt_for(cfg, MAX_CONTACTS, network_factor(p.len(), bonds), p)
-}
-
-/// [`critical_dt`] with explicit network factors for contacts (`fc`) and bonds (`fb`).
-fn critical_dt_for(cfg: &Config, fc: f64, fb: f64, p: &Particles) -> f64 {
-    let (mut s_n, mut s_t, mut s_r) = (0.0f64, 0.0f64, 0.0f64);
-    for i in 0..p.len() {
-        let lever = p.radius[i] * p.radius[i] * p.inv_inertia[i];
-        s_n = s_n.max(2.0 * p.inv_mass[i]);
-        s_t = s_t.max(2.0 * (p.inv_mass[i] + lever));
-        s_r = s_r.max(2.0 * lever);
-    }
-    let (f, b) = (&cfg.friction, &cfg.bond);
-    let dofs = [
-        (
-            fc * f.k_n + fb * b.k_n,
-            fc * f.gamma_n + fb * b.gamma_n,
-            s_n,
-        ),
-        (
-            fc * f.k_t + fb * b.k_t,
-            fc * f.gamma_t + fb * b.gamma_t,
-            s_t,
-        ),
-        (
-            fc * f.k_r + fb * b.k_r,
-            fc * f.gamma_r + fb * b.gamma_r,
-            s_r,
-        ),
-        (
-            fc * f.k_o + fb * b.k_o,
-            fc * f.gamma_o + fb * b.gamma_o,
-            s_r,
-        ),
-    ];
-    dofs.iter()
-        .map(|&(k, g, s)| oscillator_critical_dt((k * s).sqrt(), g * s))
-        .fold(f64::INFINITY, f64::min)
-}
-
 /// `x` rounded down to two significant digits (a safe value to suggest).
 fn floor2(x: f64) -> f64 {
     if !(x.is_finite() && x > 0.0) {
@@ -278,15 +149,19 @@ fn floor2(x: f64) -> f64 {
     }
 }
 
-fn check_dt(dt: f64, dt_crit: f64, force: bool) -> Result<(), CliError> {
-    if dt > dt_crit && !force {
-        return Err(CliError::usage(format!(
-            "time step dt = {dt:e} s exceeds the critical time step {dt_crit:e} s of velocity Verlet for the stiffest spring-dashpot; \
-             use --dt {:e} or smaller (or --force to run anyway)",
-            floor2(dt_crit)
-        )));
+/// The critical time step of velocity Verlet for `scene` (dem-core's
+/// damping- and network-aware estimate), or a usage error suggesting a safe
+/// dt when `dt` exceeds it and `force` is off.
+fn check_dt(scene: &Scene, p: &Particles, dt: f64, force: bool) -> Result<f64, CliError> {
+    match scene.check_time_step(p, &VelocityVerlet, dt) {
+        Ok(critical) => Ok(critical),
+        Err(CoreError::TimeStepTooLarge { critical, .. }) if force => Ok(critical),
+        Err(e @ CoreError::TimeStepTooLarge { critical, .. }) => Err(CliError::usage(format!(
+            "{e}; use --dt {:e} or smaller (or --force to run anyway)",
+            floor2(critical)
+        ))),
+        Err(e) => Err(CliError::usage(format!("restructuring.{e}"))),
     }
-    Ok(())
 }
 
 /// Largest overlap of listed pairs as a fraction of the smaller radius, with the pair.
@@ -727,8 +602,8 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     let (necks, candidates) = select_necks(&p.pos, &p.radius, &rule)
         .map_err(|e| CliError::usage(format!("invalid parameter {e}")))?;
     let bonds = BondList::from_pairs(&necks, &p.pos).map_err(|e| CliError::usage(e.to_string()))?;
-    let dt_crit = critical_dt(&cfg, &bonds.pairs, &p);
     let scene = build_scene(&cfg, bonds, &p)?;
+    let dt_crit = scene.critical_dt(&p, &VelocityVerlet);
     eprintln!(
         "restructure: {} particles ({}), {} necks of {} candidate pairs (necking {}), {} steps of dt = {:e} s\n\
          restructure: critical dt = {:e} s for velocity Verlet (stiffest spring-dashpot, lightest particle, bond network, \
@@ -743,7 +618,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
         dt_crit,
         spring_critical_dt(&scene, &p),
     );
-    check_dt(cfg.restructuring.dt, dt_crit, opts.force)?;
+    check_dt(&scene, &p, cfg.restructuring.dt, opts.force)?;
     // Overlaps in the input beyond the guard's bound would stop the run at once: say so now.
     let all_pairs = contact_models_pairs(&p);
     let (frac, i, j, _) = max_overlap(&p.pos, &p.radius, &all_pairs);
@@ -822,10 +697,10 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
     let p = ck.particles;
     let mut scene = build_scene(&cfg, ck.scene.bonds.clone(), &p)?;
-    let dt_crit = critical_dt(&cfg, &ck.scene.bonds.pairs, &p);
     scene
         .restore(ck.scene)
         .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
+    let dt_crit = scene.critical_dt(&p, &VelocityVerlet);
     let total = cfg.total_steps();
     eprintln!(
         "restructure: resuming {} at step {} of {} (t = {:e} s), dt = {:e} s, critical dt = {:e} s",
@@ -837,8 +712,9 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         dt_crit
     );
     check_dt(
+        &scene,
+        &p,
         cfg.restructuring.dt,
-        dt_crit,
         opts.force || ck.progress.forced,
     )?;
     if scene.state.step >= total {
@@ -970,65 +846,28 @@ mod tests {
     fn critical_dt_of_the_paper_scene_admits_the_paper_dt() {
         let cfg = Config::default();
         let p = touching_pair();
-        let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
-        let scene = build_scene(&cfg, bonds, &p).unwrap();
-        let springs = spring_critical_dt(&scene, &p);
-        let with_bonds = critical_dt(&cfg, &[[0, 1]], &p);
-        let without = critical_dt(&cfg, &[], &p);
+        let scene = |pairs: &[[u32; 2]]| {
+            build_scene(&cfg, BondList::from_pairs(pairs, &p.pos).unwrap(), &p).unwrap()
+        };
+        let (bonded, free) = (scene(&[[0, 1]]), scene(&[]));
+        let springs = spring_critical_dt(&bonded, &p);
+        let with_bonds = bonded.critical_dt(&p, &VelocityVerlet);
+        let without = free.critical_dt(&p, &VelocityVerlet);
         assert!(
             with_bonds > cfg.restructuring.dt && with_bonds <= springs,
             "{with_bonds:e} vs {springs:e}"
         );
         assert!(without > with_bonds && without < 2e-12, "{without:e}");
-        assert!(check_dt(1e-9, with_bonds, false).is_err());
+        assert_eq!(check_dt(&bonded, &p, 1e-15, false).unwrap(), with_bonds);
+        let e = check_dt(&bonded, &p, 1e-9, false).unwrap_err().to_string();
+        assert!(
+            e.contains("dt = 1e-9 s")
+                && e.contains(&format!("--dt {:e} or smaller", floor2(with_bonds))),
+            "{e}"
+        );
         assert!(floor2(1.954781e-14) <= 1.954781e-14 && floor2(1.954781e-14) >= 1.9e-14);
         assert_eq!(format!("{:e}", floor2(1.954781e-14)), "1.9e-14");
-        assert!(check_dt(1e-9, with_bonds, true).is_ok());
-    }
-
-    #[test]
-    fn oscillator_limits_match_theory() {
-        // Undamped velocity Verlet: omega dt < 2. Pure dashpot with the predicted velocity: lambda dt < 1.
-        assert!((oscillator_critical_dt(1.0, 0.0) - 2.0).abs() < 1e-6);
-        assert!((oscillator_critical_dt(0.0, 1.0) - 1.0).abs() < 1e-6);
-        // Damping only lowers the limit, and the limit is a threshold in dt.
-        let d = oscillator_critical_dt(1.0, 3.0);
-        assert!(d < 1.0 / 3.0 + 1e-9);
-        assert!(
-            verlet_stable(0.99 * d, 3.0 * 0.99 * d) && !verlet_stable(1.01 * d, 3.0 * 1.01 * d)
-        );
-    }
-
-    #[test]
-    fn damped_estimate_predicts_blow_up() {
-        // Two bonded particles: stable just below the estimate, unstable just above it.
-        let cfg = Config::default();
-        let mk = || {
-            let mut p = touching_pair();
-            p.vel[1] = dem_core::Vec3::new(0.3, 0.2, -0.1);
-            p.omega[0] = dem_core::Vec3::new(1e8, -2e8, 3e7);
-            let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
-            let scene = build_scene(&cfg, bonds, &p).unwrap();
-            (p, scene)
-        };
-        let (p, _) = mk();
-        // One bonded pair: no frictional contact, network factor 1.
-        let dc = critical_dt_for(&cfg, 0.0, 1.0, &p);
-        assert_eq!(network_factor(2, &[[0, 1]]), 1.0);
-        assert!(dc > critical_dt(&cfg, &[[0, 1]], &p));
-        for (factor, stable) in [(0.9, true), (1.2, false)] {
-            let (mut p, mut scene) = mk();
-            let mut ok = true;
-            for _ in 0..2000 {
-                VelocityVerlet
-                    .step(&mut p, &mut scene, factor * dc)
-                    .unwrap();
-                if p.vel[1].norm().is_nan() || p.vel[1].norm() >= 10.0 {
-                    ok = false;
-                    break;
-                }
-            }
-            assert_eq!(ok, stable, "dt = {factor} x {dc:e}");
-        }
+        assert_eq!(check_dt(&bonded, &p, 1e-9, true).unwrap(), with_bonds);
+        assert!(check_dt(&bonded, &p, f64::NAN, true).is_err());
     }
 }

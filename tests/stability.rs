@@ -1,0 +1,96 @@
+//! The scene's critical time step (`Scene::critical_dt`) against real runs:
+//! for one bonded pair, where the estimate has no network slack, each
+//! integrator stays bounded just below it and blows up just above it, with
+//! the paper's dashpots and without them.
+
+use contact_models::{BondParams, ElasticBond};
+use dem_core::{
+    BondList, CoreError, Inertia, Integrator, PairModel, Particles, Scene, SemiImplicitEuler, Vec3,
+    VelocityVerlet,
+};
+
+/// Two of the paper's particles joined by one neck, moving and spinning.
+fn bonded_pair(bond: BondParams) -> (Particles, Scene) {
+    let mut p = Particles::new(
+        vec![Vec3::zeros(), Vec3::new(28e-9, 0.0, 0.0)],
+        vec![14e-9; 2],
+        1700.0,
+        Inertia::Solid,
+    )
+    .unwrap();
+    p.vel[1] = Vec3::new(0.3, 0.2, -0.1);
+    p.omega[0] = Vec3::new(1e8, -2e8, 3e7);
+    let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+    let models: Vec<Box<dyn PairModel>> = vec![Box::new(ElasticBond::new(bond).unwrap())];
+    let scene = Scene::new(models, bonds, 42e-9, 20, &p).unwrap();
+    (p, scene)
+}
+
+/// Whether 4,000 steps of `dt` keep the pair's speeds bounded (below ten
+/// times the initial ones; a blow-up grows by orders of magnitude).
+fn stays_bounded(integrator: &mut dyn Integrator, bond: BondParams, dt: f64) -> bool {
+    let (mut p, mut scene) = bonded_pair(bond);
+    for _ in 0..4000 {
+        if integrator.step(&mut p, &mut scene, dt).is_err() {
+            return false;
+        }
+        let v = p.vel[1].norm();
+        if v.is_nan() || v >= 10.0 {
+            return false;
+        }
+    }
+    true
+}
+
+#[test]
+fn each_integrator_is_stable_below_its_critical_dt_and_not_above() {
+    for bond in [BondParams::default(), BondParams::default().undamped()] {
+        let integrators: [Box<dyn Integrator>; 2] =
+            [Box::new(VelocityVerlet), Box::new(SemiImplicitEuler)];
+        for mut int in integrators {
+            let (p, scene) = bonded_pair(bond);
+            let dc = scene.critical_dt(&p, int.as_ref());
+            assert!(dc.is_finite() && dc > 0.0, "{}: {dc:e}", int.name());
+            for (factor, stable) in [(0.9, true), (1.2, false)] {
+                assert_eq!(
+                    stays_bounded(int.as_mut(), bond, factor * dc),
+                    stable,
+                    "{} at {factor} x {dc:e} s (damped: {})",
+                    int.name(),
+                    bond.gamma_n > 0.0
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn with_overdamped_necks_verlet_allows_about_half_the_euler_step_and_the_check_names_it() {
+    // The paper's bond dashpots dominate: velocity Verlet with predicted
+    // velocities is limited near lambda dt = 1, semi-implicit Euler near
+    // lambda dt = 2, so Euler allows the larger step here (but only first order).
+    let (p, scene) = bonded_pair(BondParams::default());
+    let (vv, se) = (
+        scene.critical_dt(&p, &VelocityVerlet),
+        scene.critical_dt(&p, &SemiImplicitEuler),
+    );
+    assert!(se > 1.5 * vv && se < 2.0 * vv, "{vv:e} {se:e}");
+    assert_eq!(scene.check_time_step(&p, &VelocityVerlet, 0.5 * vv), Ok(vv));
+    match scene.check_time_step(&p, &VelocityVerlet, 2.0 * vv) {
+        Err(CoreError::TimeStepTooLarge {
+            dt,
+            critical,
+            integrator,
+        }) => {
+            assert_eq!(
+                (dt, critical, integrator),
+                (2.0 * vv, vv, "velocity-verlet")
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(
+        scene.check_time_step(&p, &VelocityVerlet, -1e-15),
+        Err(CoreError::BadParameter { name: "dt", .. })
+    ));
+}
