@@ -153,9 +153,10 @@ impl PairModel for ElasticBond {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let (power, _) = run_chunks(b.pairs.iter(), p, &mut hist, out, |c| {
-            (self.springs(c, dt), 0.0)
-        });
+        let (power, _) = run_chunks!(b.pairs.iter(), p, &mut hist, out, |c| (
+            self.springs(c, dt),
+            0.0
+        ));
         out.power += power;
     }
 

@@ -272,7 +272,7 @@ impl PairModel for LudingFriction {
         dt: f64,
     ) {
         let contacts = b.pairs.iter().filter(|g| !g.bonded && g.gap < 0.0);
-        let (power, slip_loss) = run_chunks(contacts, p, &mut hist, out, |c| self.springs(c, dt));
+        let (power, slip_loss) = run_chunks!(contacts, p, &mut hist, out, |c| self.springs(c, dt));
         out.power += power;
         out.dissipated += slip_loss;
     }

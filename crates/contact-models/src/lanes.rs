@@ -48,7 +48,7 @@ impl Col3 {
 
 /// The per-particle arrays the contact kernels read, all sliced to the
 /// particle count so that one index check covers every access.
-struct ParticleView<'a> {
+pub(crate) struct ParticleView<'a> {
     /// Particle count.
     n: usize,
     radius: &'a [f64],
@@ -61,7 +61,7 @@ struct ParticleView<'a> {
 impl<'a> ParticleView<'a> {
     /// View of `p`.
     #[inline(always)]
-    fn new(p: &'a Particles) -> Self {
+    pub(crate) fn new(p: &'a Particles) -> Self {
         let n = p.len();
         Self {
             n,
@@ -76,34 +76,39 @@ impl<'a> ParticleView<'a> {
 
 /// Run a contact law over `pairs` in chunks of [`LANES`]: gather each chunk,
 /// let `springs` compute it, scatter it, all in pair order. `springs` returns
-/// the chunk's (dashpot power, slip loss); their sums over the chunks are returned.
-#[inline(always)]
-pub fn run_chunks<'a>(
-    pairs: impl Iterator<Item = &'a PairGeom>,
-    p: &Particles,
-    hist: &mut HistoryMut<'_>,
-    out: &mut ForceAccum,
-    mut springs: impl FnMut(&mut Chunk) -> (f64, f64),
-) -> (f64, f64) {
-    let mut chunk = Chunk::default();
-    let view = ParticleView::new(p);
-    let (mut power, mut loss) = (0.0, 0.0);
-    let mut pairs = pairs.peekable();
-    while pairs.peek().is_some() {
-        chunk.m = 0;
-        while chunk.m < LANES {
-            match pairs.next() {
-                Some(g) => chunk.push(g, &view, hist),
-                None => break,
+/// the chunk's (dashpot power, slip loss); their sums over the chunks are
+/// returned. A macro rather than a generic function: each model's loop is
+/// then expanded in its own `accumulate`, where LLVM vectorises the lane
+/// arithmetic; through a generic function taking a closure it did not for
+/// the frictional contact (scalar code, 5 to 10 % slower compacted steps).
+macro_rules! run_chunks {
+    ($pairs:expr, $p:expr, $hist:expr, $out:expr, |$c:ident| $springs:expr) => {{
+        let mut chunk = $crate::lanes::Chunk::default();
+        let view = $crate::lanes::ParticleView::new($p);
+        let hist: &mut dem_core::HistoryMut<'_> = $hist;
+        let out: &mut dem_core::ForceAccum = $out;
+        let (mut power, mut loss) = (0.0f64, 0.0f64);
+        let mut pairs = $pairs.peekable();
+        while pairs.peek().is_some() {
+            chunk.m = 0;
+            while chunk.m < $crate::lanes::LANES {
+                match pairs.next() {
+                    Some(g) => chunk.push(g, &view, hist),
+                    None => break,
+                }
             }
+            let (pw, ls): (f64, f64) = {
+                let $c = &mut chunk;
+                $springs
+            };
+            power += pw;
+            loss += ls;
+            chunk.scatter(hist, out);
         }
-        let (pw, ls) = springs(&mut chunk);
-        power += pw;
-        loss += ls;
-        chunk.scatter(hist, out);
-    }
-    (power, loss)
+        (power, loss)
+    }};
 }
+pub(crate) use run_chunks;
 
 /// History values per pair that the staged kernels carry (tangential 3,
 /// rolling 3, torsion 1).
@@ -180,7 +185,7 @@ impl Chunk {
     /// Append pair `g` with its kinematics (Eqs. 4-11) and its springs from
     /// record `g.slot` of `hist`.
     #[inline]
-    fn push(&mut self, g: &PairGeom, p: &ParticleView<'_>, hist: &HistoryMut<'_>) {
+    pub(crate) fn push(&mut self, g: &PairGeom, p: &ParticleView<'_>, hist: &HistoryMut<'_>) {
         let l = self.m;
         let (i, j) = (g.i as usize, g.j as usize);
         // One check for every indexed access below.
@@ -254,7 +259,7 @@ impl Chunk {
     /// in use: `n f_n + f_t` on i (`f_t` at the contact point), the
     /// opposite on j, with torques that conserve angular momentum.
     #[inline]
-    fn scatter(&self, hist: &mut HistoryMut<'_>, out: &mut ForceAccum) {
+    pub(crate) fn scatter(&self, hist: &mut HistoryMut<'_>, out: &mut ForceAccum) {
         // Slices, not the vectors: stores through them cannot move the
         // vectors' own pointers, so those stay in registers.
         let force = &mut out.force[..];
