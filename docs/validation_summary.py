@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Summarise restructuring runs for docs/VALIDATION.md (standard library only).
 
-Usage: python3 docs/validation_summary.py RUN_DIR [RUN_DIR ...]
+Usage: python3 docs/validation_summary.py [--repeats] RUN_DIR [RUN_DIR ...]
 
 Every RUN_DIR is an output folder of `soot restructure` (summary.json and
 timeseries.csv). Runs are grouped by their necking fraction. Per group the
@@ -10,6 +10,13 @@ initial and terminal coordination number, 3D and 2D convexity and Rg/r, the
 coordination number at 10 ns, the time after which c and the 3D convexity
 stay within 10 % of their total change of their terminal values (NaN if they
 do not change), and the wall time and steps per second.
+
+With --repeats, runs of the same aggregate (same necking and seed, e.g.
+reruns under a round-off perturbation of dt) are grouped: per quantity the
+script prints the mean of the per-aggregate means with its 95 % interval over
+aggregates (repeats of one aggregate are not independent samples), the
+pooled within-aggregate standard deviation, and the standard deviation of
+the per-aggregate means.
 """
 import csv
 import json
@@ -63,7 +70,8 @@ def load(run):
     i10 = min(range(len(t)), key=lambda k: abs(t[k] - 1e-8))
     r = s["parameters"]["particle"]["radius"] if "particle" in s["parameters"] else 1.4e-8
     necking = s["parameters"]["restructuring"]["necking"]
-    return necking, {
+    seed = s["parameters"]["restructuring"].get("seed")
+    return necking, seed, {
         "c0": s["initial"]["coordination_number"],
         "c": s["final"]["coordination_number"],
         "c10": c[i10],
@@ -81,21 +89,45 @@ def load(run):
     }
 
 
-def main(dirs):
+KEYS = ["c0", "c10", "c", "conv3d0", "conv3d", "conv2d0", "conv2d", "rg0", "rg",
+        "t_c", "t_conv3d", "t_end", "wall", "sps"]
+
+
+def repeats(groups):
+    for necking in sorted(groups):
+        by_seed = defaultdict(list)
+        for d, seed, row in groups[necking]:
+            by_seed[seed].append(row)
+        sizes = " ".join(f"{seed}:{len(rs)}" for seed, rs in sorted(by_seed.items()))
+        print(f"necking {necking}: {len(by_seed)} aggregates (seed:runs {sizes})")
+        for k in KEYS[:11]:
+            means = [statistics.fmean(r[k] for r in rs) for rs in by_seed.values()]
+            within = [statistics.variance([r[k] for r in rs]) for rs in by_seed.values() if len(rs) > 1]
+            m, h, sd_means = mean_ci(means)
+            sd_within = math.sqrt(statistics.fmean(within)) if within else float("nan")
+            print(f"  {k:9s} {m:10.3f} ± {h:.3f} over aggregates; sd within {sd_within:.3f}, "
+                  f"sd of aggregate means {sd_means:.3f}")
+
+
+def main(args):
+    by_repeats = "--repeats" in args
+    dirs = [a for a in args if a != "--repeats"]
     groups = defaultdict(list)
     for d in dirs:
         if not (Path(d) / "summary.json").is_file():
             print(f"skipping {d}: no summary.json", file=sys.stderr)
             continue
-        necking, row = load(Path(d))
-        groups[necking].append((d, row))
-    keys = ["c0", "c10", "c", "conv3d0", "conv3d", "conv2d0", "conv2d", "rg0", "rg",
-            "t_c", "t_conv3d", "t_end", "wall", "sps"]
+        necking, seed, row = load(Path(d))
+        groups[necking].append((d, seed, row))
+    if by_repeats:
+        repeats(groups)
+        return
+    keys = KEYS
     for necking in sorted(groups):
         runs = groups[necking]
-        print(f"necking {necking}: {len(runs)} runs ({', '.join(Path(d).name for d, _ in runs)})")
+        print(f"necking {necking}: {len(runs)} runs ({', '.join(Path(d).name for d, _, _ in runs)})")
         for k in keys:
-            vals = [r[k] for _, r in runs]
+            vals = [r[k] for _, _, r in runs]
             m, h, sd = mean_ci(vals)
             per = " ".join(f"{v:.3f}" for v in vals)
             print(f"  {k:9s} {m:10.3f} ± {h:.3f} (sd {sd:.3f}; runs: {per})")
