@@ -244,6 +244,31 @@ fn checkpoint_resume_is_bit_identical_to_a_straight_run() {
 }
 
 #[test]
+fn a_run_completed_after_a_pause_cannot_be_resumed_again() {
+    // Only the pause writes a checkpoint here (no --checkpoint-every), so the
+    // completed run must replace it, or a second --resume would redo the tail.
+    let tmp = tempfile::tempdir().unwrap();
+    let b = tmp.path().join("b");
+    let args: Vec<&str> = "--necking 0.3 --dt 2e-14 --duration 4e-11 --max-steps 700"
+        .split(' ')
+        .collect();
+    ok(&run_small(&args, &b));
+    assert_eq!(summary(&b)["steps"], 700);
+    ok(&soot(
+        &["--resume", b.to_str().unwrap(), "--quiet"],
+        tmp.path(),
+    ));
+    assert_eq!(summary(&b)["steps"], 2000);
+    let o = soot(&["--resume", b.to_str().unwrap(), "--quiet"], tmp.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("already complete (2000 of 2000 steps)"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn same_inputs_give_the_same_bytes() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));

@@ -540,7 +540,10 @@ impl Sim {
                 self.snapshot()?;
             }
         }
-        if matches!(stop, Stop::MaxSteps) {
+        // A paused run needs its checkpoint; so does a completed one that left an
+        // earlier checkpoint behind, or a later --resume would repeat its tail.
+        let stale = matches!(stop, Stop::Duration) && self.out.join(checkpoint::FILE).is_file();
+        if matches!(stop, Stop::MaxSteps) || stale {
             self.checkpoint(wall_total)?;
         }
         if self.cfg.output.plot && !self.prog.rows.is_empty() {
