@@ -3,7 +3,9 @@
 use crate::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring, spring_energy};
 use crate::lanes::{run_chunks, Chunk, Col, LANES};
 use crate::{check, ParamError};
-use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles};
+use dem_core::{
+    ForceAccum, HistoryMut, HistoryRef, PairBatch, PairGeom, PairModel, PairSource, Particles,
+};
 use serde::{Deserialize, Serialize};
 
 /// Contact coefficients (TOML section `[friction]`). `mu_*` are static
@@ -94,6 +96,12 @@ fn spring_loss(
     let slip_loss = f_dot_rate * dt - 0.5 * k * (new2 - old2);
     *loss += if slip { slip_loss } else { 0.0 };
     *power += if slip { 0.0 } else { eta_rate2 };
+}
+
+/// Whether a record is a frictional contact: unbonded and overlapping.
+#[inline(always)]
+fn is_contact(g: &PairGeom) -> bool {
+    !g.bonded && g.gap < 0.0
 }
 
 /// History values per contact: tangential (3), rolling (3), torsion (1).
@@ -271,7 +279,7 @@ impl PairModel for LudingFriction {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let contacts = b.pairs.iter().filter(|g| !g.bonded && g.gap < 0.0);
+        let contacts = b.pairs.iter().filter(|g| is_contact(g));
         let (power, slip_loss) = run_chunks!(contacts, p, &mut hist, out, |c| self.springs(c, dt));
         out.power += power;
         out.dissipated += slip_loss;
@@ -281,7 +289,7 @@ impl PairModel for LudingFriction {
         let c = &self.p;
         let mut e_sum = 0.0;
         for g in &b.pairs {
-            if g.bonded || g.gap >= 0.0 {
+            if !is_contact(g) {
                 continue;
             }
             let ov = -g.gap;

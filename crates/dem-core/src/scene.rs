@@ -302,17 +302,13 @@ impl Scene {
     /// for both).
     pub fn max_pair_frequency(&self, p: &Particles) -> f64 {
         let k = self.stiffness();
-        let mut w2: f64 = 0.0;
-        for i in 0..p.len() {
-            let (im, ii, r) = (p.inv_mass[i], p.inv_inertia[i], p.radius[i]);
-            let lever = r * r * ii;
-            w2 = w2
-                .max(2.0 * k.normal * im)
-                .max(2.0 * k.tangential * (im + lever))
-                .max(2.0 * k.rolling * lever)
-                .max(2.0 * k.torsion * lever);
-        }
-        w2.sqrt()
+        let s = stability::pair_inverse_mass(p);
+        [k.normal, k.tangential, k.rolling, k.torsion]
+            .iter()
+            .zip(s)
+            .map(|(k, s)| k * s)
+            .fold(0.0f64, f64::max)
+            .sqrt()
     }
 
     fn refresh_bonded_flags(&mut self) {
