@@ -76,6 +76,23 @@ fn model(kind: Kind) -> Box<dyn PairModel> {
     }
 }
 
+/// The largest |dF/dx| of a model at its default coefficients: its stiffest
+/// spring, or (van der Waals, capillary) a bound far above their curvature
+/// (0.23 and 0.09 N/m at these parameters).
+fn stiffness(kind: Kind) -> f64 {
+    match kind {
+        Kind::Bond => {
+            let b = BondParams::default();
+            b.k_n.max(b.k_t).max(b.k_r).max(b.k_o)
+        }
+        Kind::Friction => {
+            let f = FrictionParams::default();
+            f.k_n.max(f.k_t).max(f.k_r).max(f.k_o)
+        }
+        Kind::Vdw | Kind::Capillary => 1.0,
+    }
+}
+
 /// Forces and torques on both particles after `steps` steps of one model
 /// (steps > 0 loads the history springs).
 fn forces(kind: Kind, c: &Pair, steps: usize) -> (Particles, [Vec3; 4]) {
@@ -120,8 +137,17 @@ fn check_third_law(p: &Particles, f: &[Vec3; 4]) -> Result<(), TestCaseError> {
     Ok(())
 }
 
+/// Cases per property: `n` by default, or `PROPTEST_CASES` from the
+/// environment for a longer search (`PROPTEST_CASES=100000 cargo test`).
+fn cases(n: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(n)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(ProptestConfig::with_cases(cases(200)))]
 
     #[test]
     fn spring_rotation_preserves_magnitude_and_is_tangent(xi in vec3(1e-9), n in unit()) {
@@ -180,12 +206,21 @@ proptest! {
             w: [rot * c.w[0], rot * c.w[1]],
         };
         for kind in [Kind::Bond, Kind::Friction, Kind::Vdw, Kind::Capillary] {
-            let (_, f) = forces(kind, &c, steps);
-            let (_, g) = forces(kind, &moved, steps);
+            let (p, f) = forces(kind, &c, steps);
+            let (q, g) = forces(kind, &moved, steps);
+            // Absolute round-off: coordinates of size L carry eps L each, so
+            // the pair's separation (and its overlap) is uncertain by a few
+            // eps L, again at every position update; a spring of stiffness k
+            // turns that into a force error of k times as much, and a torque
+            // error of (r_i + r_j) times that. Contacts of 1e-16 m overlap
+            // make this term dominate the relative one.
+            let l = p.pos.iter().chain(&q.pos).map(|x| x.norm()).fold(0.0, f64::max);
+            let df = stiffness(kind) * 4.0 * (steps as f64 + 1.0) * f64::EPSILON * l;
             for k in 0..4 {
                 let expect = rot * f[k];
-                prop_assert!((g[k] - expect).norm() <= 1e-7 * f[k].norm().max(1e-30) + 1e-24,
-                    "{kind:?} component {k}: {:?} vs {:?}", g[k], expect);
+                let lever = if k < 2 { 1.0 } else { c.r[0] + c.r[1] };
+                prop_assert!((g[k] - expect).norm() <= 1e-7 * f[k].norm() + df * lever + 1e-40,
+                    "{kind:?} component {k}: {:?} vs {:?} (round-off allowance {:e})", g[k], expect, df * lever);
             }
         }
     }

@@ -27,8 +27,17 @@ fn aggregate() -> impl Strategy<Value = (Vec<Vector3<f64>>, Vec<f64>)> {
     })
 }
 
+/// Cases per property: `n` by default, or `PROPTEST_CASES` from the
+/// environment for a longer search (`PROPTEST_CASES=100000 cargo test`).
+fn cases(n: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(n)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig::with_cases(cases(48)))]
 
     #[test]
     fn invariant_under_rotation_translation_and_scale(

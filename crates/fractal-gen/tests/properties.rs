@@ -9,8 +9,17 @@ use fractal_gen::{
 };
 use proptest::prelude::*;
 
+/// Cases per property: `n` by default, or `PROPTEST_CASES` from the
+/// environment for a longer search (`PROPTEST_CASES=100000 cargo test`).
+fn cases(n: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(n)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig::with_cases(cases(256)))]
 
     /// Law, contacts, overlaps and connectivity over seeds and parameters; same seed twice
     /// gives bit-identical coordinates.
