@@ -1,7 +1,12 @@
 //! The scene's critical time step (`Scene::critical_dt`) against real runs:
 //! for one bonded pair, where the estimate has no network slack, each
 //! integrator stays bounded just below it and blows up just above it, with
-//! the paper's dashpots and without them.
+//! the paper's dashpots and without them. On a generated aggregate the
+//! estimate is a safe bound that is not far from the true limit.
+
+#[path = "../benches/common/mod.rs"]
+#[allow(dead_code)] // the bench scenes; this file uses the aggregate only
+mod common;
 
 use contact_models::{BondParams, ElasticBond};
 use dem_core::{
@@ -93,4 +98,60 @@ fn with_overdamped_necks_verlet_allows_about_half_the_euler_step_and_the_check_n
         scene.check_time_step(&p, &VelocityVerlet, -1e-15),
         Err(CoreError::BadParameter { name: "dt", .. })
     ));
+}
+
+/// Whether `steps` steps of `dt` on the warmed-up aggregate (restructuring
+/// model set, `necking` of the touching pairs bonded) stay finite and gain
+/// less than kT per particle of spurious energy (kinetic + stored +
+/// dissipated; the paper's dt gains about 0.02 kT in all over 50 ps).
+fn aggregate_stays_bounded(
+    integrator: &mut dyn Integrator,
+    necking: f64,
+    fraction: f64,
+    time: f64,
+) -> (bool, f64) {
+    let (pos, rad) = common::aggregate();
+    let (mut p, mut sc) = common::build(pos, rad, common::Set::Restructuring, necking);
+    let dt = fraction * sc.critical_dt(&p, integrator);
+    let kt_n = 1.380649e-23 * 300.0 * p.len() as f64;
+    let e0 = sc.energy(&mut p).total();
+    for k in 0..(time / dt).ceil() as usize {
+        if integrator.step(&mut p, &mut sc, dt).is_err() {
+            return (false, dt);
+        }
+        if k % 10 == 9 {
+            let e = sc.energy(&mut p).total();
+            if !e.is_finite() || (e - e0).abs() >= kt_n {
+                return (false, dt);
+            }
+        }
+    }
+    (true, dt)
+}
+
+/// The estimate bounds the stiffest mode by the bond graph's largest
+/// Laplacian eigenvalue and by 12 contacts per particle, so on a real
+/// aggregate the true limit lies above it. Measured with this function:
+/// both integrators, at 70 and 100 % necks, are stable at 1.5 times their
+/// estimate and unstable at 2 times. So 0.9 must hold and 3 must fail: an
+/// estimate that is unsafe fails the first, one more than three times too
+/// strict fails the second.
+#[test]
+fn on_an_aggregate_the_estimate_is_safe_and_within_three_times_the_true_limit() {
+    for necking in [1.0, 0.7] {
+        let integrators: [Box<dyn Integrator>; 2] =
+            [Box::new(VelocityVerlet), Box::new(SemiImplicitEuler)];
+        for mut int in integrators {
+            for (fraction, stable) in [(0.9, true), (3.0, false)] {
+                let (bounded, dt) =
+                    aggregate_stays_bounded(int.as_mut(), necking, fraction, 50e-12);
+                assert_eq!(
+                    bounded,
+                    stable,
+                    "{}, {necking} necked, dt = {dt:e} s ({fraction} x estimate)",
+                    int.name()
+                );
+            }
+        }
+    }
 }

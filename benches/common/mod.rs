@@ -19,6 +19,7 @@ pub fn aggregate() -> (Vec<Vec3>, Vec<f64>) {
 }
 
 /// `copies` copies of the aggregate on a cubic lattice, far enough apart not to interact.
+#[allow(dead_code)] // the work-precision example uses the single aggregate
 pub fn tiled(copies: usize) -> (Vec<Vec3>, Vec<f64>) {
     let (pos, rad) = aggregate();
     let ext = pos.iter().map(|p| p.amax()).fold(0.0, f64::max) * 2.0 + 200e-9;

@@ -2,6 +2,7 @@
 //! validated library configurations, runs, and reports. Only this crate prints.
 
 mod analyze;
+mod font;
 mod generate;
 mod output;
 mod restructure;

@@ -243,7 +243,8 @@ impl Scene {
     /// smallest [`Integrator::oscillator_critical_dt`] over the four. The
     /// paper's bond dashpots are strongly overdamped, so with necks they, not
     /// the springs, set the limit. The bound is conservative: a scene's
-    /// actual limit is at or above it.
+    /// actual limit is at or above it (on a generated 150-particle aggregate
+    /// at 70 and 100 % necks, 1.5 to 2 times it; `tests/stability.rs`).
     pub fn critical_dt(&self, p: &Particles, integrator: &dyn Integrator) -> f64 {
         let bonds = stability::network_factor(p.len(), &self.state.bonds.pairs);
         let (mut k, mut g) = ([0.0f64; 4], [0.0f64; 4]);

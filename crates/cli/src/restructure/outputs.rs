@@ -162,82 +162,16 @@ pub fn pvd(snaps: &[Snapshot]) -> String {
     s
 }
 
-/// Font files tried for the plot labels, in order; then any `.ttf` under the
-/// system font directories. Without one the plot is drawn without text.
-const FONT_CANDIDATES: &[&str] = &[
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu-sans-fonts/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/usr/share/fonts/liberation/LiberationSans-Regular.ttf",
-    "/Library/Fonts/Arial.ttf",
-    "/System/Library/Fonts/Supplemental/Arial.ttf",
-    "C:\\Windows\\Fonts\\arial.ttf",
-];
-
-fn find_ttf(dir: &std::path::Path, depth: usize) -> Option<std::path::PathBuf> {
-    let mut entries: Vec<_> = std::fs::read_dir(dir)
-        .ok()?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
-    entries.sort();
-    for p in &entries {
-        if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("ttf")) {
-            return Some(p.clone());
-        }
-    }
-    if depth == 0 {
-        return None;
-    }
-    entries
-        .iter()
-        .filter(|p| p.is_dir())
-        .find_map(|p| find_ttf(p, depth - 1))
-}
-
-/// Register a system font for plotters once per process; false when none loads.
-fn ensure_font() -> bool {
-    use std::sync::OnceLock;
-    static LOADED: OnceLock<bool> = OnceLock::new();
-    *LOADED.get_or_init(|| {
-        let mut paths: Vec<std::path::PathBuf> = FONT_CANDIDATES
-            .iter()
-            .map(std::path::PathBuf::from)
-            .collect();
-        for d in ["/usr/share/fonts", "/usr/local/share/fonts"] {
-            if let Some(p) = find_ttf(std::path::Path::new(d), 3) {
-                paths.push(p);
-            }
-        }
-        for p in paths {
-            if let Ok(bytes) = std::fs::read(&p) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font(
-                    "sans-serif",
-                    plotters::style::FontStyle::Normal,
-                    bytes,
-                )
-                .is_ok()
-                {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
-
 /// Plot size, pixels.
 const PLOT_W: u32 = 1000;
 const PLOT_H: u32 = 700;
 
 /// PNG of the coordination number (top) and the 3D and 2D convexity
-/// (bottom) against time in ns. Labels need a font (see [`FONT_CANDIDATES`]);
+/// (bottom) against time in ns. Labels need a font (see [`crate::font`]);
 /// with `text = false` or no font the curves are drawn without labels.
 pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
     use plotters::prelude::*;
-    let text = text && ensure_font();
+    let text = text && crate::font::ensure_font();
     let mut rgb = vec![0u8; (PLOT_W * PLOT_H * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (PLOT_W, PLOT_H)).into_drawing_area();
