@@ -9,13 +9,17 @@
 //! `summary.json`, with `--vtk-every` `vtk/step_*.vtp` and `restructure.pvd`,
 //! with `--plot` `plot.png`, with `--checkpoint-every`/`--max-steps`
 //! `checkpoint.bin`; after a guard stop `last_good.csv` and `last_good.vtp`.
+//! With `--seeds LIST`, one such run per seed in `DIR/seed-S`, plus
+//! `ensemble.toml`, `ensemble.csv` and `ensemble.json` ([`ensemble`]).
 //!
 //! Exit codes: 0 success, 2 bad input (flags, configuration, aggregate file,
 //! a time step above the critical one without `--force`), 1 a run stopped by
-//! its guard or an I/O failure while running.
+//! its guard or an I/O failure while running; for an ensemble, the largest
+//! code of its failed members.
 
 mod checkpoint;
 mod config;
+mod ensemble;
 mod outputs;
 mod run;
 
@@ -48,6 +52,13 @@ pub struct Args {
     /// Seed of the generated aggregate and of the neck choice.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Run an ensemble, one member per seed (e.g. 1-8 or 1,3,10-12), each in
+    /// DIR/seed-S, with ensemble.csv and ensemble.json over them.
+    #[arg(long, value_name = "LIST", conflicts_with_all = ["seed", "resume"])]
+    pub seeds: Option<String>,
+    /// Members run at once in an ensemble (default: the number of cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
     /// Primary particles of the generated aggregate.
     #[arg(long, conflicts_with = "aggregate")]
     pub n: Option<usize>,
@@ -122,6 +133,11 @@ impl Args {
 
 /// Defaults, then the configuration file, then the flags; validated.
 fn resolve(args: &Args) -> Result<Config, CliError> {
+    resolve_with_seed(args, args.seed)
+}
+
+/// [`resolve`] with `seed` in place of `--seed`.
+fn resolve_with_seed(args: &Args, seed: Option<u64>) -> Result<Config, CliError> {
     let mut cfg = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -130,7 +146,10 @@ fn resolve(args: &Args) -> Result<Config, CliError> {
         }
         None => Config::default(),
     };
-    cfg.apply(&args.overrides());
+    cfg.apply(&Overrides {
+        seed,
+        ..args.overrides()
+    });
     cfg.resolve()
         .map_err(|e| CliError::usage(format!("invalid configuration: {e}")))
 }
@@ -143,11 +162,12 @@ const RUN_MARKERS: &[&str] = &[
     "config.toml",
 ];
 
-/// The output directory: `--out` (refused when it already holds a run), or
-/// a new `runs/restructure-...-NNN` that never overwrites anything.
-fn out_dir(args: &Args, cfg: &Config) -> Result<PathBuf, CliError> {
+/// The output directory: `--out` (refused when it already holds a run or an
+/// ensemble), or a new `runs/restructure-...-NNN` that never overwrites anything.
+fn out_dir(args: &Args, cfg: &Config, seeds: Option<&[u64]>) -> Result<PathBuf, CliError> {
     if let Some(dir) = &args.out {
-        if let Some(m) = RUN_MARKERS.iter().find(|m| dir.join(m).exists()) {
+        let markers = RUN_MARKERS.iter().chain([&ensemble::MANIFEST]);
+        if let Some(m) = markers.into_iter().find(|m| dir.join(m).exists()) {
             return Err(CliError::usage(format!(
                 "{} already holds a run ({m} exists): choose another --out, or continue it with --resume {}",
                 dir.display(),
@@ -164,11 +184,24 @@ fn out_dir(args: &Args, cfg: &Config) -> Result<PathBuf, CliError> {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "file".into()),
-        None => format!("n{}-seed{}", cfg.aggregate.n, cfg.restructuring.seed),
+        None => match seeds {
+            Some(s) => format!(
+                "n{}-seeds{}-{}",
+                cfg.aggregate.n,
+                s.first().copied().unwrap_or(0),
+                s.last().copied().unwrap_or(0)
+            ),
+            None => format!("n{}-seed{}", cfg.aggregate.n, cfg.restructuring.seed),
+        },
+    };
+    let kind = if seeds.is_some() {
+        "restructure-ensemble"
+    } else {
+        "restructure"
     };
     for k in 1..100_000u32 {
         let dir = runs.join(format!(
-            "restructure-{what}-necking{}-{k:03}",
+            "{kind}-{what}-necking{}-{k:03}",
             cfg.restructuring.necking
         ));
         match std::fs::create_dir(&dir) {
@@ -193,8 +226,24 @@ pub fn run(args: Args) -> Result<(), CliError> {
         force: args.force,
         max_steps: args.max_steps,
         progress: !args.quiet,
+        log: true,
+        shared_bar: None,
+    };
+    let jobs = match args.jobs {
+        Some(0) => return Err(CliError::usage("--jobs: must be at least 1")),
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     if let Some(dir) = &args.resume {
+        if dir.join(ensemble::MANIFEST).is_file() {
+            if args.print_config {
+                return Err(CliError::usage(format!(
+                    "--print-config: {} is an ensemble; each member's configuration is in its seed-S/config.toml",
+                    dir.display()
+                )));
+            }
+            return ensemble::resume(dir, jobs, &opts);
+        }
         let path = dir.join(checkpoint::FILE);
         let bytes = std::fs::read(&path)
             .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
@@ -205,13 +254,27 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         return run::resume(ck, dir, &opts);
     }
+    if let Some(spec) = &args.seeds {
+        let seeds = ensemble::parse_seeds(spec).map_err(CliError::usage)?;
+        let members = seeds
+            .iter()
+            .map(|&s| resolve_with_seed(&args, Some(s)).map(|c| (s, c)))
+            .collect::<Result<Vec<_>, _>>()?;
+        if args.print_config {
+            print!("{}", members[0].1.to_toml());
+            return Ok(());
+        }
+        let out = out_dir(&args, &members[0].1, Some(&seeds))?;
+        let jobs = jobs.min(members.len());
+        return ensemble::start(members, &out, jobs, &opts);
+    }
     let cfg = resolve(&args)?;
     if args.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
     // Validate everything that can be checked without the aggregate before creating a folder.
-    let out = out_dir(&args, &cfg)?;
+    let out = out_dir(&args, &cfg, None)?;
     let result = run::start(cfg, &out, &opts);
     if result.is_err() && args.out.is_none() {
         // Do not leave an empty default folder behind after a refused start.

@@ -545,3 +545,206 @@ fn resume_rejects_garbage_and_conflicting_flags() {
     );
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `ensemble.csv` rows (without the header) and the member files that must
+/// not depend on how the ensemble was run.
+fn ensemble_files(dir: &Path, seeds: &[u64]) -> Vec<(String, Vec<u8>)> {
+    let mut files = vec![(
+        "ensemble.csv".to_string(),
+        std::fs::read(dir.join("ensemble.csv")).unwrap(),
+    )];
+    for s in seeds {
+        for f in ["final.csv", "timeseries.csv", "config.toml"] {
+            let name = format!("seed-{s}/{f}");
+            files.push((name.clone(), std::fs::read(dir.join(&name)).unwrap()));
+        }
+    }
+    files
+}
+
+const ENSEMBLE: &[&str] = &[
+    "--necking",
+    "0.3",
+    "--dt",
+    "2e-14",
+    "--duration",
+    "6e-11",
+    "--samples",
+    "6",
+];
+
+#[test]
+fn ensemble_members_equal_single_runs_whatever_the_thread_count() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (one, three, single) = (
+        tmp.path().join("one"),
+        tmp.path().join("three"),
+        tmp.path().join("single"),
+    );
+    let with = |extra: &[&str], out: &Path| {
+        let mut a = ENSEMBLE.to_vec();
+        a.extend_from_slice(extra);
+        run_small(&a, out)
+    };
+    ok(&with(&["--seeds", "1-3", "--jobs", "1"], &one));
+    ok(&with(&["--seeds", "1-3", "--jobs", "3"], &three));
+    ok(&with(&["--seed", "2"], &single));
+    assert_eq!(
+        ensemble_files(&one, &[1, 2, 3]),
+        ensemble_files(&three, &[1, 2, 3])
+    );
+    // Member 2 is the run `--seed 2` makes.
+    for f in ["final.csv", "timeseries.csv", "config.toml"] {
+        assert_eq!(
+            std::fs::read(one.join("seed-2").join(f)).unwrap(),
+            std::fs::read(single.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    assert_ne!(
+        std::fs::read(one.join("seed-1/final.csv")).unwrap(),
+        std::fs::read(one.join("seed-2/final.csv")).unwrap()
+    );
+    // The statistics are those of the members' summaries.
+    let e: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(one.join("ensemble.json")).unwrap()).unwrap();
+    assert_eq!(e["members"], 3);
+    assert_eq!(e["complete"], 3);
+    let c: Vec<f64> = (1..=3)
+        .map(|s| {
+            summary(&one.join(format!("seed-{s}")))["final"]["coordination_number"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    let mean = c.iter().sum::<f64>() / 3.0;
+    let got = e["final"]["coordination_number"]["mean"].as_f64().unwrap();
+    assert!((got - mean).abs() <= 1e-15 * mean, "{got} vs {mean}");
+    assert_eq!(e["final"]["coordination_number"]["n"], 3);
+    let csv = std::fs::read_to_string(one.join("ensemble.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 4);
+    assert!(lines[0].starts_with("seed,status,steps,simulated_time,initial_coordination_number,"));
+    assert!(lines[2].starts_with("2,complete,3000,"), "{}", lines[2]);
+    let c2: f64 = lines[2].split(',').nth(8).unwrap().parse().unwrap();
+    assert_eq!(
+        c2, c[1],
+        "ensemble.csv carries the member's value to the last bit"
+    );
+}
+
+#[test]
+fn an_ensemble_paused_and_resumed_matches_a_straight_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let with = |extra: &[&str], out: &Path| {
+        let mut v = ENSEMBLE.to_vec();
+        v.extend_from_slice(&["--seeds", "4,7"]);
+        v.extend_from_slice(extra);
+        run_small(&v, out)
+    };
+    ok(&with(&[], &a));
+    let o = with(&["--max-steps", "1234"], &b);
+    ok(&o);
+    let csv = std::fs::read_to_string(b.join("ensemble.csv")).unwrap();
+    assert!(
+        csv.contains("\n4,paused,1234,") && csv.contains("\n7,paused,1234,"),
+        "{csv}"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("--resume"));
+    let resume = |dir: &Path| {
+        soot(
+            &["--resume", dir.to_str().unwrap(), "--quiet", "--jobs", "2"],
+            tmp.path(),
+        )
+    };
+    ok(&resume(&b));
+    assert_eq!(ensemble_files(&a, &[4, 7]), ensemble_files(&b, &[4, 7]));
+    // Resumed from the checkpoints, not run again.
+    for s in [4, 7] {
+        assert_eq!(
+            summary(&b.join(format!("seed-{s}")))["steps_this_invocation"],
+            3000 - 1234
+        );
+    }
+    let o = resume(&b);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("the ensemble is already complete (2 members)"),
+        "{}",
+        stderr(&o)
+    );
+    // A member lost before its first checkpoint starts again from its recorded configuration.
+    std::fs::remove_dir_all(a.join("seed-7")).unwrap();
+    ok(&resume(&a));
+    assert_eq!(ensemble_files(&a, &[4, 7]), ensemble_files(&b, &[4, 7]));
+    assert_eq!(summary(&a.join("seed-7"))["steps_this_invocation"], 3000);
+}
+
+#[test]
+fn ensemble_input_errors_and_failed_members_are_reported() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("e");
+    for (args, says) in [
+        (
+            vec!["--seeds", "4-2"],
+            "--seeds: \"4-2\" is a range that ends before it starts",
+        ),
+        (
+            vec!["--seeds", "1,2,1"],
+            "--seeds: seed 1 appears more than once",
+        ),
+        (
+            vec!["--seeds", "1-2", "--jobs", "0"],
+            "--jobs: must be at least 1",
+        ),
+        (vec!["--seeds", "1-2", "--seed", "3"], "cannot be used with"),
+    ] {
+        let o = run_small(&args, &out);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{args:?} left {}", out.display());
+    }
+    // Every member refused: a time step above the critical one.
+    let o = run_small(&["--seeds", "1-2", "--dt", "1e-9"], &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("2 of 2 members failed") && e.contains("seed 1: ") && e.contains("seed 2: "),
+        "{e}"
+    );
+    let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
+    assert!(
+        csv.contains("\n1,failed,") && csv.contains("\n2,failed,"),
+        "{csv}"
+    );
+    // The folder now holds an ensemble and is not reused.
+    let o = run_small(&["--seeds", "1-2"], &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("already holds a run (ensemble.toml exists)"),
+        "{}",
+        stderr(&o)
+    );
+    // Forced past the limit, the guard stops each member: exit 1, the others still reported.
+    let forced = tmp.path().join("f");
+    let o = run_small(
+        &[
+            "--seeds",
+            "1-2",
+            "--dt",
+            "2e-11",
+            "--duration",
+            "1e-8",
+            "--force",
+        ],
+        &forced,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("2 of 2 members failed"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(forced.join("seed-1/last_good.csv").exists());
+}

@@ -20,6 +20,11 @@ pub struct RunOptions {
     pub max_steps: Option<u64>,
     /// Show the progress bar (on stderr, only when it is a terminal).
     pub progress: bool,
+    /// Print the start and end messages (off for ensemble members).
+    pub log: bool,
+    /// Advance this bar by the steps taken instead of drawing one's own
+    /// (an ensemble's bar over all its members' steps).
+    pub shared_bar: Option<indicatif::ProgressBar>,
 }
 
 /// The aggregate the run starts from.
@@ -435,13 +440,28 @@ impl Sim {
     }
 
     /// Step until a stop condition; observers run after each step.
-    // `u64::is_multiple_of` needs Rust 1.87; the workspace supports 1.85.
-    #[allow(unknown_lints, clippy::manual_is_multiple_of)]
     fn advance(
         &mut self,
         opts: &RunOptions,
         wall0: Instant,
         bar: &indicatif::ProgressBar,
+    ) -> Result<(Stop, u64), CliError> {
+        // The bar may be shared by an ensemble: it only ever advances by the steps taken.
+        let mut reported = self.scene.state.step;
+        let result = self.advance_counted(opts, wall0, bar, &mut reported);
+        bar.inc(self.scene.state.step - reported);
+        result
+    }
+
+    /// [`Sim::advance`], with `reported` the steps already added to `bar`.
+    // `u64::is_multiple_of` needs Rust 1.87; the workspace supports 1.85.
+    #[allow(unknown_lints, clippy::manual_is_multiple_of)]
+    fn advance_counted(
+        &mut self,
+        opts: &RunOptions,
+        wall0: Instant,
+        bar: &indicatif::ProgressBar,
+        reported: &mut u64,
     ) -> Result<(Stop, u64), CliError> {
         let start_step = self.scene.state.step;
         let c = self.cfg.output.clone();
@@ -491,7 +511,8 @@ impl Sim {
                 self.checkpoint(wall)?;
             }
             if step % 512 == 0 {
-                bar.set_position(step);
+                bar.inc(step - *reported);
+                *reported = step;
             }
         }
         Ok((Stop::Duration, self.scene.state.step - start_step))
@@ -607,7 +628,8 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     let bonds = BondList::from_pairs(&necks, &p.pos).map_err(|e| CliError::usage(e.to_string()))?;
     let scene = build_scene(&cfg, bonds, &p)?;
     let dt_crit = scene.critical_dt(&p, &VelocityVerlet);
-    eprintln!(
+    if opts.log {
+        eprintln!(
         "restructure: {} particles ({}), {} necks of {} candidate pairs (necking {}), {} steps of dt = {:e} s\n\
          restructure: critical dt = {:e} s for velocity Verlet (stiffest spring-dashpot, lightest particle, bond network, \
          up to 12 contacts per particle; {:e} s for one undamped spring pair)",
@@ -621,6 +643,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
         dt_crit,
         spring_critical_dt(&scene, &p),
     );
+    }
     check_dt(&scene, &p, cfg.restructuring.dt, opts.force)?;
     // Overlaps in the input beyond the guard's bound would stop the run at once: say so now.
     let all_pairs = contact_models_pairs(&p);
@@ -705,15 +728,17 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
     let dt_crit = scene.critical_dt(&p, &VelocityVerlet);
     let total = cfg.total_steps();
-    eprintln!(
-        "restructure: resuming {} at step {} of {} (t = {:e} s), dt = {:e} s, critical dt = {:e} s",
-        dir.display(),
-        scene.state.step,
-        total,
-        scene.state.step as f64 * cfg.restructuring.dt,
-        cfg.restructuring.dt,
-        dt_crit
-    );
+    if opts.log {
+        eprintln!(
+            "restructure: resuming {} at step {} of {} (t = {:e} s), dt = {:e} s, critical dt = {:e} s",
+            dir.display(),
+            scene.state.step,
+            total,
+            scene.state.step as f64 * cfg.restructuring.dt,
+            cfg.restructuring.dt,
+            dt_crit
+        );
+    }
     check_dt(
         &scene,
         &p,
@@ -745,28 +770,41 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
     drive(sim, opts)
 }
 
-fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::with_draw_target(
-            Some(sim.total),
-            indicatif::ProgressDrawTarget::stderr(),
-        );
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{wide_bar}] {pos}/{len} steps, {per_sec}, ETA {eta}",
-            )
+/// A bar over `len` steps from `pos` with an ETA, on stderr (drawn only on a
+/// terminal), followed by its message when `message`; hidden unless `show`.
+pub(super) fn step_bar(show: bool, len: u64, pos: u64, message: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    let template = if message {
+        "{elapsed_precise} [{wide_bar}] {pos}/{len} steps, {per_sec}, ETA {eta}, {msg}"
+    } else {
+        "{elapsed_precise} [{wide_bar}] {pos}/{len} steps, {per_sec}, ETA {eta}"
+    };
+    b.set_style(
+        indicatif::ProgressStyle::with_template(template)
             .expect("valid progress template")
             .progress_chars("=> "),
-        );
-        b.set_position(sim.scene.state.step);
-        b.reset_eta();
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
+    );
+    b.set_position(pos);
+    b.reset_eta();
+    b
+}
+
+fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
+    let bar = match &opts.shared_bar {
+        Some(b) => b.clone(),
+        None => step_bar(opts.progress, sim.total, sim.scene.state.step, false),
     };
     let wall0 = Instant::now();
     let (stop, steps_now) = sim.advance(opts, wall0, &bar)?;
-    bar.finish_and_clear();
+    if opts.shared_bar.is_none() {
+        bar.finish_and_clear();
+    }
     let wall_now = wall0.elapsed().as_secs_f64();
     let wall_total = sim.prog.wall_seconds + wall_now;
     let fin = sim.finish(&stop, steps_now, wall_now, wall_total)?;
@@ -787,6 +825,7 @@ fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
             files,
             sim.out.display()
         ))),
+        _ if !opts.log => Ok(()),
         _ => {
             println!(
                 "restructure: stopped at step {step} (t = {:e} s): {}\n  coordination number {:.3} -> {:.3}, 3D convexity {:.3} -> {:.3}, 2D convexity {:.3} -> {:.3}, Rg {:.3e} -> {:.3e} m\n  {steps_now} steps in {wall_now:.1} s ({sps:.0} steps/s)\nwrote {files} in {}",

@@ -1,0 +1,423 @@
+//! `soot restructure --seeds LIST`: one run per seed, in parallel, and the
+//! statistics of their end states.
+//!
+//! Member S is the run `soot restructure <the same flags> --seed S` would
+//! make, written to `DIR/seed-S`. Members run on `--jobs` threads, one scene
+//! per thread, so each member's files are the same bytes whatever the thread
+//! count. `DIR/ensemble.toml` records every member's configuration (for
+//! `--resume DIR`); `DIR/ensemble.csv` has one row per member and
+//! `DIR/ensemble.json` the mean, standard deviation and 95 % interval of each
+//! initial and terminal quantity over the complete members.
+
+use super::checkpoint::{self, Checkpoint};
+use super::config::Config;
+use super::run::{self, RunOptions};
+use crate::output::{write_atomic, CliError};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// The manifest that makes a directory an ensemble.
+pub const MANIFEST: &str = "ensemble.toml";
+
+/// Most members one ensemble may have.
+const MAX_MEMBERS: usize = 1_000_000;
+
+/// The quantities of `summary.json`'s `initial` and `final` objects, in CSV order.
+const QUANTITIES: [&str; 4] = [
+    "coordination_number",
+    "convexity_3d",
+    "convexity_2d",
+    "radius_of_gyration",
+];
+
+/// `ensemble.toml`: each member's seed and resolved configuration.
+#[derive(Debug, Serialize, Deserialize)]
+struct Manifest {
+    member: Vec<MemberEntry>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct MemberEntry {
+    seed: u64,
+    /// The member's full configuration as TOML (`config.toml` of its folder).
+    config: String,
+}
+
+/// Parse a seed list: comma-separated seeds and inclusive ranges, as in
+/// `1-8` or `1,3,10-12`; in the order given, no seed twice.
+pub fn parse_seeds(spec: &str) -> Result<Vec<u64>, String> {
+    let bad =
+        |item: &str, why: &str| format!("--seeds: {item:?} {why} (expected e.g. 1-8 or 1,3,10-12)");
+    let mut seeds = Vec::new();
+    for item in spec.split(',').map(str::trim) {
+        let (a, b) = match item.split_once('-') {
+            Some((a, b)) => (a.trim(), b.trim()),
+            None => (item, item),
+        };
+        let parse = |s: &str| {
+            s.parse::<u64>()
+                .map_err(|_| bad(item, "is not a seed or a range of seeds"))
+        };
+        let (a, b) = (parse(a)?, parse(b)?);
+        if b < a {
+            return Err(bad(item, "is a range that ends before it starts"));
+        }
+        if (b - a) as u128 + seeds.len() as u128 >= MAX_MEMBERS as u128 {
+            return Err(format!("--seeds: more than {MAX_MEMBERS} members"));
+        }
+        seeds.extend(a..=b);
+    }
+    let mut sorted = seeds.clone();
+    sorted.sort_unstable();
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        return Err(format!("--seeds: seed {} appears more than once", w[0]));
+    }
+    Ok(seeds)
+}
+
+/// A member's folder inside the ensemble folder.
+fn member_dir(out: &Path, seed: u64) -> PathBuf {
+    out.join(format!("seed-{seed}"))
+}
+
+/// What to do for one member.
+enum Task {
+    Start(Box<Config>),
+    Resume(Box<Checkpoint>),
+    Done,
+}
+
+/// Start a new ensemble of `members` (seed, resolved configuration) in `out`.
+pub fn start(
+    members: Vec<(u64, Config)>,
+    out: &Path,
+    jobs: usize,
+    opts: &RunOptions,
+) -> Result<(), CliError> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| CliError::usage(format!("cannot create {}: {e}", out.display())))?;
+    for (seed, _) in &members {
+        let d = member_dir(out, *seed);
+        if d.exists() {
+            return Err(CliError::usage(format!(
+                "{} already exists: choose another --out",
+                d.display()
+            )));
+        }
+    }
+    let manifest = Manifest {
+        member: members
+            .iter()
+            .map(|(seed, cfg)| MemberEntry {
+                seed: *seed,
+                config: cfg.to_toml(),
+            })
+            .collect(),
+    };
+    let text = toml::to_string(&manifest).map_err(|e| CliError::runtime(e.to_string()))?;
+    write_atomic(&out.join(MANIFEST), text.as_bytes())?;
+    let total = members.iter().map(|(_, c)| c.total_steps()).sum();
+    let tasks = members
+        .into_iter()
+        .map(|(seed, cfg)| (seed, Task::Start(Box::new(cfg))))
+        .collect();
+    execute(tasks, out, jobs, opts, total, 0)
+}
+
+/// Continue the ensemble in `out`: members that are complete stay as they
+/// are, members with a checkpoint resume from it, the others start again.
+pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError> {
+    let path = out.join(MANIFEST);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+    let manifest: Manifest = toml::from_str(&text).map_err(|e| {
+        CliError::usage(format!(
+            "{}: invalid ensemble manifest: {e}",
+            path.display()
+        ))
+    })?;
+    let (mut tasks, mut total, mut done) = (Vec::new(), 0, 0);
+    for m in manifest.member {
+        let dir = member_dir(out, m.seed);
+        let cfg: Config = toml::from_str(&m.config).map_err(|e| {
+            CliError::usage(format!(
+                "{}: configuration of seed {}: {e}",
+                path.display(),
+                m.seed
+            ))
+        })?;
+        let cfg = cfg.resolve().map_err(|e| {
+            CliError::usage(format!(
+                "{}: configuration of seed {}: {e}",
+                path.display(),
+                m.seed
+            ))
+        })?;
+        total += cfg.total_steps();
+        let task = if member_summary(&dir).is_some_and(|s| s.complete) {
+            done += cfg.total_steps();
+            Task::Done
+        } else if dir.join(checkpoint::FILE).is_file() {
+            let ck_path = dir.join(checkpoint::FILE);
+            let bytes = std::fs::read(&ck_path)
+                .map_err(|e| CliError::usage(format!("cannot read {}: {e}", ck_path.display())))?;
+            let ck = checkpoint::decode(&bytes, &ck_path).map_err(CliError::usage)?;
+            done += ck.scene.step;
+            Task::Resume(Box::new(ck))
+        } else {
+            Task::Start(Box::new(cfg))
+        };
+        tasks.push((m.seed, task));
+    }
+    if tasks.iter().all(|(_, t)| matches!(t, Task::Done)) {
+        return Err(CliError::usage(format!(
+            "{}: the ensemble is already complete ({} members)",
+            out.display(),
+            tasks.len()
+        )));
+    }
+    execute(tasks, out, jobs, opts, total, done)
+}
+
+/// Run the tasks on `jobs` threads under one progress bar, then write the
+/// ensemble's files; an error names every member that failed.
+fn execute(
+    tasks: Vec<(u64, Task)>,
+    out: &Path,
+    jobs: usize,
+    opts: &RunOptions,
+    total_steps: u64,
+    done_steps: u64,
+) -> Result<(), CliError> {
+    let n = tasks.len();
+    let todo = tasks
+        .iter()
+        .filter(|(_, t)| !matches!(t, Task::Done))
+        .count();
+    eprintln!(
+        "restructure: ensemble of {n} members in {} ({todo} to run on {jobs} threads)",
+        out.display()
+    );
+    let bar = run::step_bar(opts.progress, total_steps, done_steps, true);
+    let finished = AtomicUsize::new(n - todo);
+    bar.set_message(format!("{}/{n} members", n - todo));
+    let member_opts = RunOptions {
+        force: opts.force,
+        max_steps: opts.max_steps,
+        progress: false,
+        log: false,
+        shared_bar: Some(bar.clone()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| CliError::runtime(format!("cannot start {jobs} threads: {e}")))?;
+    let wall0 = Instant::now();
+    let results: Vec<(u64, Result<(), CliError>)> = pool.install(|| {
+        tasks
+            .into_par_iter()
+            .map(|(seed, task)| {
+                let dir = member_dir(out, seed);
+                let r = match task {
+                    Task::Start(cfg) => run::start(*cfg, &dir, &member_opts),
+                    Task::Resume(ck) => run::resume(*ck, &dir, &member_opts),
+                    Task::Done => return (seed, Ok(())),
+                };
+                let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                bar.set_message(format!("{k}/{n} members"));
+                (seed, r)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let wall = wall0.elapsed().as_secs_f64();
+    report(out, &results, jobs, wall)
+}
+
+/// What an ensemble needs from a member's `summary.json`.
+struct MemberSummary {
+    steps: u64,
+    simulated_time: f64,
+    complete: bool,
+    reason: String,
+    wall_seconds: f64,
+    initial: [f64; 4],
+    fin: [f64; 4],
+}
+
+fn member_summary(dir: &Path) -> Option<MemberSummary> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let j: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let quantities = |key: &str| -> Option<[f64; 4]> {
+        let o = j.get(key)?;
+        let mut v = [f64::NAN; 4];
+        for (x, q) in v.iter_mut().zip(QUANTITIES) {
+            *x = o.get(q)?.as_f64()?;
+        }
+        Some(v)
+    };
+    Some(MemberSummary {
+        steps: j.get("steps")?.as_u64()?,
+        simulated_time: j.get("simulated_time")?.as_f64()?,
+        complete: j.get("stop")?.get("complete")?.as_bool()?,
+        reason: j.get("stop")?.get("reason")?.as_str()?.to_string(),
+        wall_seconds: j.get("wall_seconds")?.as_f64()?,
+        initial: quantities("initial")?,
+        fin: quantities("final")?,
+    })
+}
+
+/// Write `ensemble.csv` and `ensemble.json`, print the statistics, and turn
+/// member failures into one error.
+fn report(
+    out: &Path,
+    results: &[(u64, Result<(), CliError>)],
+    jobs: usize,
+    wall: f64,
+) -> Result<(), CliError> {
+    let mut csv = String::from("seed,status,steps,simulated_time");
+    for prefix in ["initial_", ""] {
+        for q in QUANTITIES {
+            let _ = write!(csv, ",{prefix}{q}");
+        }
+    }
+    csv.push('\n');
+    let (mut initial, mut fin): (Vec<Vec<f64>>, Vec<Vec<f64>>) =
+        (vec![Vec::new(); 4], vec![Vec::new(); 4]);
+    let (mut complete, mut paused) = (0usize, Vec::new());
+    let mut failures = Vec::new();
+    let mut member_wall = Vec::new();
+    for (seed, r) in results {
+        let summary = member_summary(&member_dir(out, *seed));
+        let status = match (r, &summary) {
+            (Err(e), _) => {
+                failures.push((*seed, e.to_string(), e.exit_code()));
+                "failed"
+            }
+            (Ok(()), Some(s)) if s.complete => {
+                complete += 1;
+                for k in 0..4 {
+                    initial[k].push(s.initial[k]);
+                    fin[k].push(s.fin[k]);
+                }
+                if s.reason == "steady" {
+                    "steady"
+                } else {
+                    "complete"
+                }
+            }
+            (Ok(()), Some(_)) => {
+                paused.push(*seed);
+                "paused"
+            }
+            (Ok(()), None) => {
+                failures.push((*seed, "no summary.json was written".into(), 1));
+                "failed"
+            }
+        };
+        let _ = write!(csv, "{seed},{status}");
+        match &summary {
+            Some(s) if status != "failed" => {
+                member_wall
+                    .push(serde_json::json!({ "seed": seed, "wall_seconds": s.wall_seconds }));
+                let _ = write!(csv, ",{},{:e}", s.steps, s.simulated_time);
+                // As in timeseries.csv: shortest round-trip floats, Rg in exponent form.
+                for v in [&s.initial, &s.fin] {
+                    let _ = write!(csv, ",{},{},{},{:e}", v[0], v[1], v[2], v[3]);
+                }
+            }
+            _ => csv.push_str(&",".repeat(2 + 2 * QUANTITIES.len())),
+        }
+        csv.push('\n');
+    }
+    write_atomic(&out.join("ensemble.csv"), csv.as_bytes())?;
+    let stats = |values: &[Vec<f64>]| {
+        let mut m = serde_json::Map::new();
+        for (q, v) in QUANTITIES.iter().zip(values) {
+            m.insert((*q).into(), serde_json::json!(analysis::summarize(v)));
+        }
+        serde_json::Value::Object(m)
+    };
+    let json = serde_json::json!({
+        "members": results.len(),
+        "complete": complete,
+        "paused": paused,
+        "failed": failures.iter().map(|(s, m, _)| serde_json::json!({ "seed": s, "message": m })).collect::<Vec<_>>(),
+        "statistics_over": "complete members; ci95 is the Student-t 95 % interval of the mean",
+        "initial": stats(&initial),
+        "final": stats(&fin),
+        "jobs": jobs,
+        "wall_seconds_this_invocation": wall,
+        "member_wall_seconds": member_wall,
+    });
+    let text =
+        serde_json::to_string_pretty(&json).map_err(|e| CliError::runtime(e.to_string()))? + "\n";
+    write_atomic(&out.join("ensemble.json"), text.as_bytes())?;
+    let show = |k: usize| {
+        let s = analysis::summarize(&fin[k]);
+        if s.n >= 2 {
+            format!("{:.3} ± {:.3}", s.mean, s.ci95_half_width)
+        } else {
+            format!("{:.3}", s.mean)
+        }
+    };
+    println!(
+        "restructure: ensemble of {} in {}: {complete} complete, {} paused, {} failed ({wall:.1} s)",
+        results.len(),
+        out.display(),
+        paused.len(),
+        failures.len()
+    );
+    if complete > 0 {
+        println!(
+            "  terminal coordination number {}, 3D convexity {}, 2D convexity {} (mean ± 95 % over {complete})",
+            show(0),
+            show(1),
+            show(2)
+        );
+    }
+    if !paused.is_empty() {
+        println!(
+            "  continue the paused members with --resume {}",
+            out.display()
+        );
+    }
+    println!("wrote ensemble.csv, ensemble.json in {}", out.display());
+    if failures.is_empty() {
+        return Ok(());
+    }
+    let code = failures.iter().map(|f| f.2).max().unwrap_or(1);
+    let mut msg = format!("{} of {} members failed:", failures.len(), results.len());
+    for (seed, m, _) in &failures {
+        let _ = write!(msg, "\n  seed {seed}: {}", m.lines().next().unwrap_or(""));
+    }
+    Err(CliError::with_code(msg, code))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_seeds;
+
+    #[test]
+    fn seed_lists_and_ranges() {
+        assert_eq!(parse_seeds("1-4").unwrap(), vec![1, 2, 3, 4]);
+        assert_eq!(parse_seeds("7").unwrap(), vec![7]);
+        assert_eq!(parse_seeds("3, 1,10-12").unwrap(), vec![3, 1, 10, 11, 12]);
+        for (bad, says) in [
+            ("", "is not a seed"),
+            ("1,,2", "is not a seed"),
+            ("4-2", "ends before it starts"),
+            ("a-3", "is not a seed"),
+            ("-1", "is not a seed"),
+            ("1-3,2", "seed 2 appears more than once"),
+            ("0-18446744073709551615", "more than"),
+        ] {
+            let e = parse_seeds(bad).unwrap_err();
+            assert!(e.starts_with("--seeds") && e.contains(says), "{bad:?}: {e}");
+        }
+    }
+}
