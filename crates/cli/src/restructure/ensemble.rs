@@ -23,8 +23,8 @@ use std::time::Instant;
 /// The manifest that makes a directory an ensemble.
 pub const MANIFEST: &str = "ensemble.toml";
 
-/// Most members one ensemble may have.
-const MAX_MEMBERS: usize = 1_000_000;
+/// Most members one ensemble may have (its manifest holds about 1.2 kB per member).
+const MAX_MEMBERS: usize = 100_000;
 
 /// The quantities of `summary.json`'s `initial` and `final` objects, in CSV order.
 const QUANTITIES: [&str; 4] = [
@@ -407,6 +407,7 @@ mod tests {
         assert_eq!(parse_seeds("1-4").unwrap(), vec![1, 2, 3, 4]);
         assert_eq!(parse_seeds("7").unwrap(), vec![7]);
         assert_eq!(parse_seeds("3, 1,10-12").unwrap(), vec![3, 1, 10, 11, 12]);
+        assert_eq!(parse_seeds("1-100000").unwrap().len(), super::MAX_MEMBERS);
         for (bad, says) in [
             ("", "is not a seed"),
             ("1,,2", "is not a seed"),
@@ -415,6 +416,8 @@ mod tests {
             ("-1", "is not a seed"),
             ("1-3,2", "seed 2 appears more than once"),
             ("0-18446744073709551615", "more than"),
+            ("1-100001", "more than 100000 members"),
+            ("1-99999,200000-200001", "more than 100000 members"),
         ] {
             let e = parse_seeds(bad).unwrap_err();
             assert!(e.starts_with("--seeds") && e.contains(says), "{bad:?}: {e}");
