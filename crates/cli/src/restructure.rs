@@ -265,7 +265,6 @@ pub fn run(args: Args) -> Result<(), CliError> {
             return Ok(());
         }
         let out = out_dir(&args, &members[0].1, Some(&seeds))?;
-        let jobs = jobs.min(members.len());
         return ensemble::start(members, &out, jobs, &opts);
     }
     let cfg = resolve(&args)?;

@@ -198,6 +198,7 @@ fn execute(
         .iter()
         .filter(|(_, t)| !matches!(t, Task::Done))
         .count();
+    let jobs = jobs.clamp(1, todo.max(1));
     eprintln!(
         "restructure: ensemble of {n} members in {} ({todo} to run on {jobs} threads)",
         out.display()
