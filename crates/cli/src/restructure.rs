@@ -154,6 +154,19 @@ fn resolve_with_seed(args: &Args, seed: Option<u64>) -> Result<Config, CliError>
         .map_err(|e| CliError::usage(format!("invalid configuration: {e}")))
 }
 
+/// Whether the seeds cannot tell the members apart: the aggregate comes
+/// from a file (the seed does not choose it) and the neck choice does not
+/// depend on the seed.
+fn members_identical(members: &[(u64, Config)]) -> bool {
+    let c = &members[0].1;
+    if c.aggregate.file.is_none() {
+        return false;
+    }
+    let necking = c.restructuring.necking;
+    let no_choice = necking == 0.0 || (necking == 1.0 && !c.bond.acyclic);
+    no_choice || members.iter().all(|(_, m)| m.neck_seed() == c.neck_seed())
+}
+
 /// Files that mark a directory as holding a run.
 const RUN_MARKERS: &[&str] = &[
     "summary.json",
@@ -263,6 +276,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         if args.print_config {
             print!("{}", members[0].1.to_toml());
             return Ok(());
+        }
+        if members.len() > 1 && members_identical(&members) {
+            return Err(CliError::usage(
+                "--seeds: every member would be the same run. With --aggregate the seed only chooses \
+                 the necks, and here there is no choice to make (necking 0, necking 1 without \
+                 bond.acyclic, or a fixed restructuring.neck_seed)",
+            ));
         }
         let out = out_dir(&args, &members[0].1, Some(&seeds))?;
         return ensemble::start(members, &out, jobs, &opts);

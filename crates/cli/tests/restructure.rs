@@ -705,6 +705,37 @@ fn ensemble_input_errors_and_failed_members_are_reported() {
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
         assert!(!out.exists(), "{args:?} left {}", out.display());
     }
+    // From a file at necking 0, the seed changes nothing: refused before anything runs.
+    let agg = tmp.path().join("pair.csv");
+    std::fs::write(&agg, "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n").unwrap();
+    let file_args = [
+        "--aggregate",
+        agg.to_str().unwrap(),
+        "--seeds",
+        "1-2",
+        "--quiet",
+    ];
+    let mut a = file_args.to_vec();
+    a.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    let o = soot(&a, tmp.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("every member would be the same run"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+    let mut a = file_args.to_vec();
+    let necked = tmp.path().join("necked");
+    a.extend_from_slice(&[
+        "--necking",
+        "0.5",
+        "--duration",
+        "1e-12",
+        "--out",
+        necked.to_str().unwrap(),
+    ]);
+    ok(&soot(&a, tmp.path()));
     // Every member refused: a time step above the critical one.
     let o = run_small(&["--seeds", "1-2", "--dt", "1e-9"], &out);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
