@@ -52,6 +52,10 @@ pub struct Args {
     /// Seed of the generated aggregate and of the neck choice.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Displace every particle at the start by up to this fraction of its
+    /// radius, seeded by --seed (e.g. 1e-6): distinct trajectories of one aggregate.
+    #[arg(long, value_name = "F", conflicts_with = "resume")]
+    pub jitter: Option<f64>,
     /// Run an ensemble, one member per seed (e.g. 1-8 or 1,3,10-12), each in
     /// DIR/seed-S, with ensemble.csv and ensemble.json over them.
     #[arg(long, value_name = "LIST", conflicts_with_all = ["seed", "resume"])]
@@ -118,6 +122,7 @@ impl Args {
             duration: self.duration,
             psi: self.psi,
             seed: self.seed,
+            jitter: self.jitter,
             n: self.n,
             df: self.df,
             kf: self.kf,
@@ -159,7 +164,7 @@ fn resolve_with_seed(args: &Args, seed: Option<u64>) -> Result<Config, CliError>
 /// depend on the seed.
 fn members_identical(members: &[(u64, Config)]) -> bool {
     let c = &members[0].1;
-    if c.aggregate.file.is_none() {
+    if c.aggregate.file.is_none() || c.restructuring.jitter > 0.0 {
         return false;
     }
     let necking = c.restructuring.necking;
@@ -281,7 +286,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             return Err(CliError::usage(
                 "--seeds: every member would be the same run. With --aggregate the seed only chooses \
                  the necks, and here there is no choice to make (necking 0, necking 1 without \
-                 bond.acyclic, or a fixed restructuring.neck_seed)",
+                 bond.acyclic, or a fixed restructuring.neck_seed); add --jitter 1e-6 for distinct \
+                 trajectories of this aggregate",
             ));
         }
         let out = out_dir(&args, &members[0].1, Some(&seeds))?;

@@ -715,9 +715,13 @@ fn ensemble_input_errors_and_failed_members_are_reported() {
         "1-2",
         "--quiet",
     ];
-    let mut a = file_args.to_vec();
-    a.extend_from_slice(&["--out", out.to_str().unwrap()]);
-    let o = soot(&a, tmp.path());
+    let from_file = |extra: &[&str], dir: &Path| {
+        let mut a = file_args.to_vec();
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["--out", dir.to_str().unwrap()]);
+        soot(&a, tmp.path())
+    };
+    let o = from_file(&[], &out);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("every member would be the same run"),
@@ -725,17 +729,40 @@ fn ensemble_input_errors_and_failed_members_are_reported() {
         stderr(&o)
     );
     assert!(!out.exists());
-    let mut a = file_args.to_vec();
+    let short = ["--duration", "1e-12"];
     let necked = tmp.path().join("necked");
-    a.extend_from_slice(&[
-        "--necking",
-        "0.5",
-        "--duration",
-        "1e-12",
-        "--out",
-        necked.to_str().unwrap(),
-    ]);
-    ok(&soot(&a, tmp.path()));
+    ok(&from_file(
+        &[&short[..], &["--necking", "0.5"]].concat(),
+        &necked,
+    ));
+    // With a jitter the members are distinct trajectories of the same aggregate.
+    let jittered = tmp.path().join("jittered");
+    ok(&from_file(
+        &[&short[..], &["--jitter", "1e-6"]].concat(),
+        &jittered,
+    ));
+    let initial =
+        |s: u64| std::fs::read_to_string(jittered.join(format!("seed-{s}/initial.csv"))).unwrap();
+    assert_ne!(initial(1), initial(2));
+    let x: f64 = initial(1)
+        .lines()
+        .nth(2)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(x != 2.8e-8 && (x - 2.8e-8).abs() <= 1.4e-14, "{x:e}");
+    for bad in ["--jitter=-1e-6", "--jitter=0.01", "--jitter=NaN"] {
+        let o = run_small(&[bad], &tmp.path().join("bad"));
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("restructuring.jitter"),
+            "{bad}: {}",
+            stderr(&o)
+        );
+    }
     // Every member refused: a time step above the critical one.
     let o = run_small(&["--seeds", "1-2", "--dt", "1e-9"], &out);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

@@ -53,6 +53,12 @@ pub struct Restructuring {
     /// Seed of the random choice of necks (defaults to `seed`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub neck_seed: Option<u64>,
+    /// Displace every particle at the start by a random vector (seeded by
+    /// `seed`, uniform in a ball) of at most this fraction of its radius, in
+    /// [0, 1e-3]: distinct trajectories of one aggregate, since compaction is
+    /// chaotic. 1e-6 is enough; larger values create overlaps storing about
+    /// k (2 jitter r)^2 / 2 each. 0: none.
+    pub jitter: f64,
 }
 
 impl Default for Restructuring {
@@ -63,6 +69,7 @@ impl Default for Restructuring {
             necking: 0.0,
             seed: 1,
             neck_seed: None,
+            jitter: 0.0,
         }
     }
 }
@@ -330,6 +337,8 @@ pub struct Overrides {
     pub psi: Option<f64>,
     /// `--seed`.
     pub seed: Option<u64>,
+    /// `--jitter`.
+    pub jitter: Option<f64>,
     /// `--n`.
     pub n: Option<usize>,
     /// `--df`.
@@ -387,6 +396,9 @@ impl Config {
         }
         if let Some(v) = o.seed {
             r.seed = v;
+        }
+        if let Some(v) = o.jitter {
+            r.jitter = v;
         }
         if let Some(v) = o.psi {
             self.capillary.psi = v;
@@ -455,6 +467,12 @@ impl Config {
         if steps > 1e15 {
             return Err(format!(
                 "restructuring.duration / dt = {steps:e} steps is too many"
+            ));
+        }
+        if !(r.jitter.is_finite() && (0.0..=1e-3).contains(&r.jitter)) {
+            return Err(format!(
+                "restructuring.jitter = {}: must be in [0, 1e-3] (a fraction of the radius)",
+                r.jitter
             ));
         }
         if !(r.necking.is_finite() && (0.0..=1.0).contains(&r.necking)) {

@@ -612,9 +612,41 @@ impl Sim {
     }
 }
 
+/// ChaCha stream of the start jitter (the generator and the neck choice use their own).
+const JITTER_STREAM: u64 = 0x6a69_7474_6572;
+
+/// Move each particle by a random vector uniform in the ball of radius
+/// `fraction` times its radius, from the seeded stream [`JITTER_STREAM`].
+fn jitter(pos: &mut [dem_core::Vec3], radii: &[f64], fraction: f64, seed: u64) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(JITTER_STREAM);
+    for (x, r) in pos.iter_mut().zip(radii) {
+        let u = loop {
+            let u = dem_core::Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            if u.norm_squared() <= 1.0 {
+                break u;
+            }
+        };
+        *x += u * (fraction * r);
+    }
+}
+
 /// Start a new run of `cfg` writing into `out` (created here, after every check passed).
 pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError> {
-    let st = load_aggregate(&cfg)?;
+    let mut st = load_aggregate(&cfg)?;
+    let j = cfg.restructuring.jitter;
+    if j > 0.0 {
+        jitter(&mut st.pos, &st.radii, j, cfg.restructuring.seed);
+        st.source.detail += &format!(
+            ", jittered by up to {j} r (seed {})",
+            cfg.restructuring.seed
+        );
+    }
     let p = Particles::new(st.pos, st.radii, cfg.particle.density, cfg.particle.inertia)
         .map_err(|e| CliError::usage(format!("invalid aggregate: {e}")))?;
     let rule = NeckRule {
@@ -859,6 +891,29 @@ mod tests {
         let s: Vec<u64> = (0..=10).map(|k| sample_step(k, 10, 3)).collect();
         assert!(s.windows(2).all(|w| w[0] <= w[1]));
         assert_eq!(*s.last().unwrap(), 3);
+    }
+
+    #[test]
+    fn jitter_is_seeded_bounded_and_uniform_in_the_ball() {
+        let n = 4000;
+        let radii: Vec<f64> = (0..n).map(|k| 1e-8 * (1.0 + (k % 3) as f64)).collect();
+        let at = |seed| {
+            let mut pos = vec![dem_core::Vec3::new(1e-7, -2e-7, 3e-7); n];
+            jitter(&mut pos, &radii, 1e-3, seed);
+            pos
+        };
+        let (a, b) = (at(5), at(6));
+        assert_eq!(a, at(5));
+        assert_ne!(a, b);
+        let rel: Vec<f64> = a
+            .iter()
+            .zip(&radii)
+            .map(|(x, r)| (x - dem_core::Vec3::new(1e-7, -2e-7, 3e-7)).norm() / (1e-3 * r))
+            .collect();
+        assert!(rel.iter().all(|&u| u <= 1.0 + 1e-9));
+        // Uniform in the unit ball: E|u| = 3/4, sd 0.19, so the mean of 4000 is within 0.02.
+        let mean = rel.iter().sum::<f64>() / n as f64;
+        assert!((mean - 0.75).abs() < 0.02, "{mean}");
     }
 
     #[test]
