@@ -549,10 +549,14 @@ fn resume_rejects_garbage_and_conflicting_flags() {
 /// `ensemble.csv` rows (without the header) and the member files that must
 /// not depend on how the ensemble was run.
 fn ensemble_files(dir: &Path, seeds: &[u64]) -> Vec<(String, Vec<u8>)> {
-    let mut files = vec![(
-        "ensemble.csv".to_string(),
-        std::fs::read(dir.join("ensemble.csv")).unwrap(),
-    )];
+    let mut files: Vec<(String, Vec<u8>)> = [
+        "ensemble.csv",
+        "ensemble_timeseries.csv",
+        "ensemble_plot.png",
+    ]
+    .iter()
+    .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+    .collect();
     for s in seeds {
         for f in ["final.csv", "timeseries.csv", "config.toml"] {
             let name = format!("seed-{s}/{f}");
@@ -563,6 +567,7 @@ fn ensemble_files(dir: &Path, seeds: &[u64]) -> Vec<(String, Vec<u8>)> {
 }
 
 const ENSEMBLE: &[&str] = &[
+    "--plot",
     "--necking",
     "0.3",
     "--dt",
@@ -630,6 +635,32 @@ fn ensemble_members_equal_single_runs_whatever_the_thread_count() {
     assert_eq!(
         c2, c[1],
         "ensemble.csv carries the member's value to the last bit"
+    );
+    // The time series: one row per sample, the members' mean at each; the last is the end state.
+    let ts = std::fs::read_to_string(one.join("ensemble_timeseries.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = ts
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    assert!(ts.starts_with(
+        "t,members,coordination_number_mean,coordination_number_ci95,convexity_3d_mean,"
+    ));
+    assert_eq!(rows.len(), 7);
+    assert!(rows.iter().all(|r| r.len() == 10 && r[1] == 3.0));
+    assert_eq!(rows[6][0], 6e-11);
+    assert!(
+        (rows[6][2] - mean).abs() <= 1e-15 * mean,
+        "{} vs {mean}",
+        rows[6][2]
+    );
+    let ci = e["final"]["coordination_number"]["ci95_half_width"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (rows[6][3] - ci).abs() <= 1e-12 * ci.max(1e-30),
+        "{} vs {ci}",
+        rows[6][3]
     );
 }
 

@@ -5,12 +5,16 @@
 //! make, written to `DIR/seed-S`. Members run on `--jobs` threads, one scene
 //! per thread, so each member's files are the same bytes whatever the thread
 //! count. `DIR/ensemble.toml` records every member's configuration (for
-//! `--resume DIR`); `DIR/ensemble.csv` has one row per member and
-//! `DIR/ensemble.json` the mean, standard deviation and 95 % interval of each
-//! initial and terminal quantity over the complete members.
+//! `--resume DIR`); `DIR/ensemble.csv` has one row per member,
+//! `DIR/ensemble_timeseries.csv` the mean and 95 % interval over the members
+//! at each sample time (the paper's Figure 8 bands), and `DIR/ensemble.json`
+//! the mean, standard deviation and 95 % interval of each initial and
+//! terminal quantity over the complete members; with `--plot`,
+//! `DIR/ensemble_plot.png` draws the time series with their bands.
 
 use super::checkpoint::{self, Checkpoint};
 use super::config::Config;
+use super::outputs;
 use super::run::{self, RunOptions};
 use crate::output::{write_atomic, CliError};
 use rayon::prelude::*;
@@ -121,11 +125,12 @@ pub fn start(
     let text = toml::to_string(&manifest).map_err(|e| CliError::runtime(e.to_string()))?;
     write_atomic(&out.join(MANIFEST), text.as_bytes())?;
     let total = members.iter().map(|(_, c)| c.total_steps()).sum();
+    let plot = members.iter().any(|(_, c)| c.output.plot);
     let tasks = members
         .into_iter()
         .map(|(seed, cfg)| (seed, Task::Start(Box::new(cfg))))
         .collect();
-    execute(tasks, out, jobs, opts, total, 0)
+    execute(tasks, out, jobs, opts, total, 0, plot)
 }
 
 /// Continue the ensemble in `out`: members that are complete stay as they
@@ -141,6 +146,7 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError
         ))
     })?;
     let (mut tasks, mut total, mut done) = (Vec::new(), 0, 0);
+    let mut plot = false;
     for m in manifest.member {
         let dir = member_dir(out, m.seed);
         let cfg: Config = toml::from_str(&m.config).map_err(|e| {
@@ -158,6 +164,7 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError
             ))
         })?;
         total += cfg.total_steps();
+        plot |= cfg.output.plot;
         let task = if member_summary(&dir).is_some_and(|s| s.complete) {
             done += cfg.total_steps();
             Task::Done
@@ -180,11 +187,12 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError
             tasks.len()
         )));
     }
-    execute(tasks, out, jobs, opts, total, done)
+    execute(tasks, out, jobs, opts, total, done, plot)
 }
 
 /// Run the tasks on `jobs` threads under one progress bar, then write the
 /// ensemble's files; an error names every member that failed.
+#[allow(clippy::too_many_arguments)]
 fn execute(
     tasks: Vec<(u64, Task)>,
     out: &Path,
@@ -192,6 +200,7 @@ fn execute(
     opts: &RunOptions,
     total_steps: u64,
     done_steps: u64,
+    plot: bool,
 ) -> Result<(), CliError> {
     let n = tasks.len();
     let todo = tasks
@@ -236,7 +245,7 @@ fn execute(
     });
     bar.finish_and_clear();
     let wall = wall0.elapsed().as_secs_f64();
-    report(out, &results, jobs, wall)
+    report(out, &results, jobs, wall, plot)
 }
 
 /// What an ensemble needs from a member's `summary.json`.
@@ -272,13 +281,73 @@ fn member_summary(dir: &Path) -> Option<MemberSummary> {
     })
 }
 
-/// Write `ensemble.csv` and `ensemble.json`, print the statistics, and turn
-/// member failures into one error.
+/// Columns of a member's `timeseries.csv` that the ensemble averages (after
+/// `t`, in that file's order).
+const SERIES: [&str; 4] = QUANTITIES;
+
+/// `ensemble_timeseries.csv`: at each sample time of the members, the number
+/// of complete members with a value there, and the mean and the half-width of
+/// the Student-t 95 % interval of each quantity (members stopped early by
+/// `--until-steady` count up to their last row). A member whose file cannot
+/// be read is left out.
+fn series_csv(out: &Path, seeds: &[u64]) -> (String, Vec<f64>, Vec<Vec<analysis::Summary>>) {
+    let mut t: Vec<f64> = Vec::new();
+    let mut runs: [Vec<Vec<f64>>; 4] = Default::default();
+    for seed in seeds {
+        let Ok(text) = std::fs::read_to_string(member_dir(out, *seed).join("timeseries.csv"))
+        else {
+            continue;
+        };
+        let rows: Option<Vec<Vec<f64>>> = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .take(1 + SERIES.len())
+                    .map(|c| c.parse().ok())
+                    .collect()
+            })
+            .collect();
+        let Some(rows) = rows.filter(|r| r.iter().all(|v| v.len() == 1 + SERIES.len())) else {
+            continue;
+        };
+        if rows.len() > t.len() {
+            t = rows.iter().map(|r| r[0]).collect();
+        }
+        for (k, run) in runs.iter_mut().enumerate() {
+            run.push(rows.iter().map(|r| r[k + 1]).collect());
+        }
+    }
+    let stats: Vec<Vec<analysis::Summary>> =
+        runs.iter().map(|r| analysis::summarize_series(r)).collect();
+    let mut s = String::from("t,members");
+    for q in SERIES {
+        let _ = write!(s, ",{q}_mean,{q}_ci95");
+    }
+    s.push('\n');
+    for (i, ti) in t.iter().enumerate() {
+        let _ = write!(s, "{ti:e},{}", stats[0][i].n);
+        // As in timeseries.csv: Rg (the last) in exponent form.
+        for (k, st) in stats.iter().enumerate() {
+            if k + 1 < stats.len() {
+                let _ = write!(s, ",{},{}", st[i].mean, st[i].ci95_half_width);
+            } else {
+                let _ = write!(s, ",{:e},{:e}", st[i].mean, st[i].ci95_half_width);
+            }
+        }
+        s.push('\n');
+    }
+    (s, t, stats)
+}
+
+/// Write `ensemble.csv`, `ensemble_timeseries.csv` and `ensemble.json`,
+/// print the statistics, and turn member failures into one error.
 fn report(
     out: &Path,
     results: &[(u64, Result<(), CliError>)],
     jobs: usize,
     wall: f64,
+    plot: bool,
 ) -> Result<(), CliError> {
     let mut csv = String::from("seed,status,steps,simulated_time");
     for prefix in ["initial_", ""] {
@@ -290,6 +359,7 @@ fn report(
     let (mut initial, mut fin): (Vec<Vec<f64>>, Vec<Vec<f64>>) =
         (vec![Vec::new(); 4], vec![Vec::new(); 4]);
     let (mut complete, mut paused) = (0usize, Vec::new());
+    let mut complete_seeds = Vec::new();
     let mut failures = Vec::new();
     let mut member_wall = Vec::new();
     for (seed, r) in results {
@@ -301,6 +371,7 @@ fn report(
             }
             (Ok(()), Some(s)) if s.complete => {
                 complete += 1;
+                complete_seeds.push(*seed);
                 for k in 0..4 {
                     initial[k].push(s.initial[k]);
                     fin[k].push(s.fin[k]);
@@ -336,6 +407,19 @@ fn report(
         csv.push('\n');
     }
     write_atomic(&out.join("ensemble.csv"), csv.as_bytes())?;
+    let (series, t, stats) = series_csv(out, &complete_seeds);
+    write_atomic(&out.join("ensemble_timeseries.csv"), series.as_bytes())?;
+    let mut written = "ensemble.csv, ensemble_timeseries.csv, ensemble.json".to_string();
+    if plot && !t.is_empty() {
+        let png = outputs::plot_ensemble_png(&t, &stats, true).map_err(|e| {
+            CliError::runtime(format!(
+                "cannot draw {}: {e}",
+                out.join("ensemble_plot.png").display()
+            ))
+        })?;
+        write_atomic(&out.join("ensemble_plot.png"), &png)?;
+        written += ", ensemble_plot.png";
+    }
     let stats = |values: &[Vec<f64>]| {
         let mut m = serde_json::Map::new();
         for (q, v) in QUANTITIES.iter().zip(values) {
@@ -387,7 +471,7 @@ fn report(
             out.display()
         );
     }
-    println!("wrote ensemble.csv, ensemble.json in {}", out.display());
+    println!("wrote {written} in {}", out.display());
     if failures.is_empty() {
         return Ok(());
     }

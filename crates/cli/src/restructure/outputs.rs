@@ -166,10 +166,88 @@ pub fn pvd(snaps: &[Snapshot]) -> String {
 const PLOT_W: u32 = 1000;
 const PLOT_H: u32 = 700;
 
+/// One curve of a plot: legend, colour, values, and for an ensemble the
+/// half-width of the band drawn around it (NaN where there is none).
+struct Curve {
+    name: &'static str,
+    color: (u8, u8, u8),
+    y: Vec<f64>,
+    band: Option<Vec<f64>>,
+}
+
+const BLUE: (u8, u8, u8) = (31, 119, 180);
+const ORANGE: (u8, u8, u8) = (255, 127, 14);
+const GREEN: (u8, u8, u8) = (44, 160, 44);
+const CONV_2D: &str = "2D convexity (mean of xy, xz, yz)";
+
 /// PNG of the coordination number (top) and the 3D and 2D convexity
 /// (bottom) against time in ns. Labels need a font (see [`crate::font`]);
 /// with `text = false` or no font the curves are drawn without labels.
 pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
+    let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    let curve = |name, color, f: fn(&Row) -> f64| Curve {
+        name,
+        color,
+        y: rows.iter().map(f).collect(),
+        band: None,
+    };
+    plot_curves_png(
+        &t,
+        [
+            (
+                "coordination number",
+                vec![curve("coordination number", BLUE, |r| {
+                    r.morph.coordination_number
+                })],
+            ),
+            (
+                "convexity",
+                vec![
+                    curve("3D convexity", ORANGE, |r| r.morph.convexity_3d),
+                    curve(CONV_2D, GREEN, |r| r.morph.convexity_2d),
+                ],
+            ),
+        ],
+        text,
+    )
+}
+
+/// [`plot_png`] for an ensemble: the members' mean at each sample time `t`
+/// (s) with its 95 % interval as a band; `stats` holds the coordination
+/// number, 3D and 2D convexity in that order.
+pub fn plot_ensemble_png(
+    t: &[f64],
+    stats: &[Vec<analysis::Summary>],
+    text: bool,
+) -> Result<Vec<u8>, String> {
+    let curve = |name, color, k: usize| Curve {
+        name,
+        color,
+        y: stats[k].iter().map(|s| s.mean).collect(),
+        band: Some(stats[k].iter().map(|s| s.ci95_half_width).collect()),
+    };
+    plot_curves_png(
+        t,
+        [
+            (
+                "coordination number",
+                vec![curve("coordination number (mean, 95 % band)", BLUE, 0)],
+            ),
+            (
+                "convexity",
+                vec![curve("3D convexity", ORANGE, 1), curve(CONV_2D, GREEN, 2)],
+            ),
+        ],
+        text,
+    )
+}
+
+/// Two panels of curves against `t` (s, drawn in ns), each with its y label.
+fn plot_curves_png(
+    t: &[f64],
+    panels: [(&str, Vec<Curve>); 2],
+    text: bool,
+) -> Result<Vec<u8>, String> {
     use plotters::prelude::*;
     let text = text && crate::font::ensure_font();
     let mut rgb = vec![0u8; (PLOT_W * PLOT_H * 3) as usize];
@@ -177,58 +255,29 @@ pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
         let root = BitMapBackend::with_buffer(&mut rgb, (PLOT_W, PLOT_H)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (top, bottom) = root.split_vertically(PLOT_H / 2);
-        let t_ns: Vec<f64> = rows.iter().map(|r| r.t * 1e9).collect();
+        let t_ns: Vec<f64> = t.iter().map(|t| t * 1e9).collect();
         let t_max = t_ns.last().copied().unwrap_or(0.0).max(1e-12);
-        let range = |vals: &mut dyn Iterator<Item = f64>| {
-            let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
+        // The y range covers every curve and band, padded by 5 %.
+        let range = |curves: &[Curve]| {
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for c in curves {
+                for (k, &y) in c.y.iter().enumerate() {
+                    let w = c.band.as_ref().map_or(0.0, |b| b[k]);
+                    let w = if w.is_finite() { w } else { 0.0 };
+                    if y.is_finite() {
+                        lo = lo.min(y - w);
+                        hi = hi.max(y + w);
+                    }
+                }
+            }
             if !lo.is_finite() {
                 return (0.0, 1.0);
             }
             let pad = ((hi - lo) * 0.05).max(1e-3);
             (lo - pad, hi + pad)
         };
-        let (c_lo, c_hi) = range(&mut rows.iter().map(|r| r.morph.coordination_number));
-        let (x_lo, x_hi) = range(
-            &mut rows
-                .iter()
-                .flat_map(|r| [r.morph.convexity_3d, r.morph.convexity_2d]),
-        );
-        let blue = RGBColor(31, 119, 180);
-        let orange = RGBColor(255, 127, 14);
-        let green = RGBColor(44, 160, 44);
-        type Series<'a> = Vec<(&'a str, RGBColor, Vec<f64>)>;
-        let panels: [(&DrawingArea<_, _>, (f64, f64), &str, Series); 2] = [
-            (
-                &top,
-                (c_lo, c_hi),
-                "coordination number",
-                vec![(
-                    "coordination number",
-                    blue,
-                    rows.iter().map(|r| r.morph.coordination_number).collect(),
-                )],
-            ),
-            (
-                &bottom,
-                (x_lo, x_hi),
-                "convexity",
-                vec![
-                    (
-                        "3D convexity",
-                        orange,
-                        rows.iter().map(|r| r.morph.convexity_3d).collect(),
-                    ),
-                    (
-                        "2D convexity (mean of xy, xz, yz)",
-                        green,
-                        rows.iter().map(|r| r.morph.convexity_2d).collect(),
-                    ),
-                ],
-            ),
-        ];
-        for (area, (lo, hi), ylabel, series) in panels {
+        for (area, (ylabel, curves)) in [&top, &bottom].into_iter().zip(panels) {
+            let (lo, hi) = range(&curves);
             let mut b = ChartBuilder::on(area);
             b.margin(15);
             if text {
@@ -257,15 +306,27 @@ pub fn plot_png(rows: &[Row], text: bool) -> Result<Vec<u8>, String> {
                     .draw()
                     .map_err(|e| e.to_string())?;
             }
-            for (name, color, ys) in series {
+            for c in curves {
+                let color = RGBColor(c.color.0, c.color.1, c.color.2);
+                if let Some(band) = &c.band {
+                    let w = |k: usize| if band[k].is_finite() { band[k] } else { 0.0 };
+                    let upper = (0..c.y.len()).map(|k| (t_ns[k], c.y[k] + w(k)));
+                    let lower = (0..c.y.len()).rev().map(|k| (t_ns[k], c.y[k] - w(k)));
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            upper.chain(lower).collect::<Vec<_>>(),
+                            color.mix(0.2).filled(),
+                        )))
+                        .map_err(|e| e.to_string())?;
+                }
                 let s = chart
                     .draw_series(LineSeries::new(
-                        t_ns.iter().copied().zip(ys),
+                        t_ns.iter().copied().zip(c.y),
                         color.stroke_width(2),
                     ))
                     .map_err(|e| e.to_string())?;
                 if text {
-                    s.label(name).legend(move |(x, y)| {
+                    s.label(c.name).legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                     });
                 }
