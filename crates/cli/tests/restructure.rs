@@ -710,6 +710,22 @@ fn an_ensemble_paused_and_resumed_matches_a_straight_one() {
     ok(&resume(&a));
     assert_eq!(ensemble_files(&a, &[4, 7]), ensemble_files(&b, &[4, 7]));
     assert_eq!(summary(&a.join("seed-7"))["steps_this_invocation"], 3000);
+    // A damaged checkpoint fails its member only; the others still finish.
+    let c = tmp.path().join("c");
+    ok(&with(&["--max-steps", "1234"], &c));
+    std::fs::write(c.join("seed-7/checkpoint.bin"), b"not a checkpoint").unwrap();
+    let o = resume(&c);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("1 of 2 members failed") && stderr(&o).contains("seed 7: "),
+        "{}",
+        stderr(&o)
+    );
+    let csv = std::fs::read_to_string(c.join("ensemble.csv")).unwrap();
+    assert!(
+        csv.contains("\n4,complete,3000,") && csv.contains("\n7,failed,"),
+        "{csv}"
+    );
 }
 
 #[test]

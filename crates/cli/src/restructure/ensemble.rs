@@ -12,7 +12,7 @@
 //! terminal quantity over the complete members; with `--plot`,
 //! `DIR/ensemble_plot.png` draws the time series with their bands.
 
-use super::checkpoint::{self, Checkpoint};
+use super::checkpoint;
 use super::config::Config;
 use super::outputs;
 use super::run::{self, RunOptions};
@@ -91,7 +91,8 @@ fn member_dir(out: &Path, seed: u64) -> PathBuf {
 /// What to do for one member.
 enum Task {
     Start(Box<Config>),
-    Resume(Box<Checkpoint>),
+    /// The member's checkpoint file.
+    Resume(PathBuf),
     Done,
 }
 
@@ -169,12 +170,10 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError
             done += cfg.total_steps();
             Task::Done
         } else if dir.join(checkpoint::FILE).is_file() {
-            let ck_path = dir.join(checkpoint::FILE);
-            let bytes = std::fs::read(&ck_path)
-                .map_err(|e| CliError::usage(format!("cannot read {}: {e}", ck_path.display())))?;
-            let ck = checkpoint::decode(&bytes, &ck_path).map_err(CliError::usage)?;
-            done += ck.scene.step;
-            Task::Resume(Box::new(ck))
+            // Decoded by the worker that resumes it: checkpoints are not all held at once.
+            // The bar starts from the steps the last summary reported.
+            done += member_summary(&dir).map_or(0, |s| s.steps);
+            Task::Resume(dir.join(checkpoint::FILE))
         } else {
             Task::Start(Box::new(cfg))
         };
@@ -234,7 +233,14 @@ fn execute(
                 let dir = member_dir(out, seed);
                 let r = match task {
                     Task::Start(cfg) => run::start(*cfg, &dir, &member_opts),
-                    Task::Resume(ck) => run::resume(*ck, &dir, &member_opts),
+                    Task::Resume(path) => std::fs::read(&path)
+                        .map_err(|e| {
+                            CliError::usage(format!("cannot read {}: {e}", path.display()))
+                        })
+                        .and_then(|bytes| {
+                            checkpoint::decode(&bytes, &path).map_err(CliError::usage)
+                        })
+                        .and_then(|ck| run::resume(ck, &dir, &member_opts)),
                     Task::Done => return (seed, Ok(())),
                 };
                 let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
