@@ -19,6 +19,9 @@
 mod common;
 #[path = "../crates/cli/src/font.rs"]
 mod font;
+#[path = "../crates/cli/src/output.rs"]
+#[allow(dead_code)] // the CLI's error type; this example uses its atomic write only
+mod output;
 
 use common::Set;
 use dem_core::{Integrator, Particles, Scene, SemiImplicitEuler, Vec3, VelocityVerlet};
@@ -264,7 +267,8 @@ fn main() {
             r.critical_euler
         );
     }
-    let written = write_atomic(&out.join("work_precision.csv"), csv.as_bytes())
+    let written = output::write_atomic(&out.join("work_precision.csv"), csv.as_bytes())
+        .map_err(|e| e.to_string())
         .and_then(|()| plot(&rows, &cases, &out.join("work_precision.png")));
     match written {
         Ok(()) => eprintln!("wrote {}/work_precision.csv and .png", out.display()),
@@ -273,13 +277,6 @@ fn main() {
             std::process::exit(1);
         }
     }
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// One row per scene, two columns (position error, energy error) against

@@ -262,10 +262,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             }
             return ensemble::resume(dir, jobs, &opts);
         }
-        let path = dir.join(checkpoint::FILE);
-        let bytes = std::fs::read(&path)
-            .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
-        let ck = checkpoint::decode(&bytes, &path).map_err(CliError::usage)?;
+        let ck = checkpoint::load(dir).map_err(CliError::usage)?;
         if args.print_config {
             print!("{}", ck.config_toml);
             return Ok(());

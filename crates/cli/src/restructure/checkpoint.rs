@@ -94,6 +94,13 @@ pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
     Ok(ck)
 }
 
+/// Read and decode the checkpoint of the run in `dir`; errors name the file.
+pub fn load(dir: &Path) -> Result<Checkpoint, String> {
+    let path = dir.join(FILE);
+    let bytes = std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    decode(&bytes, &path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,7 +14,7 @@
 
 use super::checkpoint;
 use super::config::Config;
-use super::outputs;
+use super::outputs::{self, Morph};
 use super::run::{self, RunOptions};
 use crate::output::{write_atomic, CliError};
 use rayon::prelude::*;
@@ -91,8 +91,9 @@ fn member_dir(out: &Path, seed: u64) -> PathBuf {
 /// What to do for one member.
 enum Task {
     Start(Box<Config>),
-    /// The member's checkpoint file.
-    Resume(PathBuf),
+    /// From the checkpoint in the member's folder, decoded by the worker
+    /// that resumes it (checkpoints are not all held at once).
+    Resume,
     Done,
 }
 
@@ -166,14 +167,14 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError
         })?;
         total += cfg.total_steps();
         plot |= cfg.output.plot;
-        let task = if member_summary(&dir).is_some_and(|s| s.complete) {
+        let summary = member_summary(&dir);
+        let task = if summary.as_ref().is_some_and(|s| s.stop.complete) {
             done += cfg.total_steps();
             Task::Done
         } else if dir.join(checkpoint::FILE).is_file() {
-            // Decoded by the worker that resumes it: checkpoints are not all held at once.
             // The bar starts from the steps the last summary reported.
-            done += member_summary(&dir).map_or(0, |s| s.steps);
-            Task::Resume(dir.join(checkpoint::FILE))
+            done += summary.map_or(0, |s| s.steps);
+            Task::Resume
         } else {
             Task::Start(Box::new(cfg))
         };
@@ -233,13 +234,8 @@ fn execute(
                 let dir = member_dir(out, seed);
                 let r = match task {
                     Task::Start(cfg) => run::start(*cfg, &dir, &member_opts),
-                    Task::Resume(path) => std::fs::read(&path)
-                        .map_err(|e| {
-                            CliError::usage(format!("cannot read {}: {e}", path.display()))
-                        })
-                        .and_then(|bytes| {
-                            checkpoint::decode(&bytes, &path).map_err(CliError::usage)
-                        })
+                    Task::Resume => checkpoint::load(&dir)
+                        .map_err(CliError::usage)
                         .and_then(|ck| run::resume(ck, &dir, &member_opts)),
                     Task::Done => return (seed, Ok(())),
                 };
@@ -254,44 +250,43 @@ fn execute(
     report(out, &results, jobs, wall, plot)
 }
 
-/// What an ensemble needs from a member's `summary.json`.
+/// What an ensemble needs from a member's `summary.json` (the other keys are ignored).
+#[derive(Deserialize)]
 struct MemberSummary {
     steps: u64,
     simulated_time: f64,
+    stop: StopSummary,
+    wall_seconds: f64,
+    initial: Morph,
+    #[serde(rename = "final")]
+    fin: Morph,
+}
+
+/// `summary.json`'s `stop` object.
+#[derive(Deserialize)]
+struct StopSummary {
     complete: bool,
     reason: String,
-    wall_seconds: f64,
-    initial: [f64; 4],
-    fin: [f64; 4],
 }
 
+/// The member's `summary.json`, if it holds one that parses.
 fn member_summary(dir: &Path) -> Option<MemberSummary> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    let j: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let quantities = |key: &str| -> Option<[f64; 4]> {
-        let o = j.get(key)?;
-        let mut v = [f64::NAN; 4];
-        for (x, q) in v.iter_mut().zip(QUANTITIES) {
-            *x = o.get(q)?.as_f64()?;
-        }
-        Some(v)
-    };
-    Some(MemberSummary {
-        steps: j.get("steps")?.as_u64()?,
-        simulated_time: j.get("simulated_time")?.as_f64()?,
-        complete: j.get("stop")?.get("complete")?.as_bool()?,
-        reason: j.get("stop")?.get("reason")?.as_str()?.to_string(),
-        wall_seconds: j.get("wall_seconds")?.as_f64()?,
-        initial: quantities("initial")?,
-        fin: quantities("final")?,
-    })
+    serde_json::from_str(&text).ok()
 }
 
-/// Columns of a member's `timeseries.csv` that the ensemble averages (after
-/// `t`, in that file's order).
-const SERIES: [&str; 4] = QUANTITIES;
+/// The [`QUANTITIES`] of `m`, in that order.
+fn quantities(m: &Morph) -> [f64; 4] {
+    [
+        m.coordination_number,
+        m.convexity_3d,
+        m.convexity_2d,
+        m.radius_of_gyration,
+    ]
+}
 
-/// `ensemble_timeseries.csv`: at each sample time of the members, the number
+/// `ensemble_timeseries.csv`: at each sample time of the members (the
+/// [`QUANTITIES`] are the columns of their `timeseries.csv` after `t`), the number
 /// of complete members with a value there, and the mean and the half-width of
 /// the Student-t 95 % interval of each quantity (members stopped early by
 /// `--until-steady` count up to their last row). A member whose file cannot
@@ -309,12 +304,12 @@ fn series_csv(out: &Path, seeds: &[u64]) -> (String, Vec<f64>, Vec<Vec<analysis:
             .skip(1)
             .map(|l| {
                 l.split(',')
-                    .take(1 + SERIES.len())
+                    .take(1 + QUANTITIES.len())
                     .map(|c| c.parse().ok())
                     .collect()
             })
             .collect();
-        let Some(rows) = rows.filter(|r| r.iter().all(|v| v.len() == 1 + SERIES.len())) else {
+        let Some(rows) = rows.filter(|r| r.iter().all(|v| v.len() == 1 + QUANTITIES.len())) else {
             continue;
         };
         if rows.len() > t.len() {
@@ -327,7 +322,7 @@ fn series_csv(out: &Path, seeds: &[u64]) -> (String, Vec<f64>, Vec<Vec<analysis:
     let stats: Vec<Vec<analysis::Summary>> =
         runs.iter().map(|r| analysis::summarize_series(r)).collect();
     let mut s = String::from("t,members");
-    for q in SERIES {
+    for q in QUANTITIES {
         let _ = write!(s, ",{q}_mean,{q}_ci95");
     }
     s.push('\n');
@@ -375,14 +370,15 @@ fn report(
                 failures.push((*seed, e.to_string(), e.exit_code()));
                 "failed"
             }
-            (Ok(()), Some(s)) if s.complete => {
+            (Ok(()), Some(s)) if s.stop.complete => {
                 complete += 1;
                 complete_seeds.push(*seed);
+                let (a, b) = (quantities(&s.initial), quantities(&s.fin));
                 for k in 0..4 {
-                    initial[k].push(s.initial[k]);
-                    fin[k].push(s.fin[k]);
+                    initial[k].push(a[k]);
+                    fin[k].push(b[k]);
                 }
-                if s.reason == "steady" {
+                if s.stop.reason == "steady" {
                     "steady"
                 } else {
                     "complete"
@@ -404,7 +400,7 @@ fn report(
                     .push(serde_json::json!({ "seed": seed, "wall_seconds": s.wall_seconds }));
                 let _ = write!(csv, ",{},{:e}", s.steps, s.simulated_time);
                 // As in timeseries.csv: shortest round-trip floats, Rg in exponent form.
-                for v in [&s.initial, &s.fin] {
+                for v in [quantities(&s.initial), quantities(&s.fin)] {
                     let _ = write!(csv, ",{},{},{},{:e}", v[0], v[1], v[2], v[3]);
                 }
             }
@@ -426,10 +422,14 @@ fn report(
         write_atomic(&out.join("ensemble_plot.png"), &png)?;
         written += ", ensemble_plot.png";
     }
-    let stats = |values: &[Vec<f64>]| {
+    let (initial, fin): (Vec<_>, Vec<_>) = (
+        initial.iter().map(|v| analysis::summarize(v)).collect(),
+        fin.iter().map(|v| analysis::summarize(v)).collect(),
+    );
+    let by_name = |summaries: &[analysis::Summary]| {
         let mut m = serde_json::Map::new();
-        for (q, v) in QUANTITIES.iter().zip(values) {
-            m.insert((*q).into(), serde_json::json!(analysis::summarize(v)));
+        for (q, s) in QUANTITIES.iter().zip(summaries) {
+            m.insert((*q).into(), serde_json::json!(s));
         }
         serde_json::Value::Object(m)
     };
@@ -439,8 +439,8 @@ fn report(
         "paused": paused,
         "failed": failures.iter().map(|(s, m, _)| serde_json::json!({ "seed": s, "message": m })).collect::<Vec<_>>(),
         "statistics_over": "complete members; ci95 is the Student-t 95 % interval of the mean",
-        "initial": stats(&initial),
-        "final": stats(&fin),
+        "initial": by_name(&initial),
+        "final": by_name(&fin),
         "jobs": jobs,
         "wall_seconds_this_invocation": wall,
         "member_wall_seconds": member_wall,
@@ -449,7 +449,7 @@ fn report(
         serde_json::to_string_pretty(&json).map_err(|e| CliError::runtime(e.to_string()))? + "\n";
     write_atomic(&out.join("ensemble.json"), text.as_bytes())?;
     let show = |k: usize| {
-        let s = analysis::summarize(&fin[k]);
+        let s = &fin[k];
         if s.n >= 2 {
             format!("{:.3} ± {:.3}", s.mean, s.ci95_half_width)
         } else {
@@ -491,7 +491,17 @@ fn report(
 
 #[cfg(test)]
 mod tests {
-    use super::parse_seeds;
+    use super::{parse_seeds, QUANTITIES};
+
+    #[test]
+    fn quantities_are_the_timeseries_columns_after_t() {
+        let expected = format!("t,{},", QUANTITIES.join(","));
+        assert!(
+            super::outputs::TIMESERIES_HEADER.starts_with(&expected),
+            "{}",
+            super::outputs::TIMESERIES_HEADER
+        );
+    }
 
     #[test]
     fn seed_lists_and_ranges() {
