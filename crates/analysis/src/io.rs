@@ -229,6 +229,17 @@ pub enum ReadErrorKind {
     /// A radius is zero or negative.
     #[error("radius must be positive, found {0}")]
     NonPositiveRadius(f64),
+    /// A sphere lies implausibly far from the others (a wrong unit or a stray value).
+    #[error(
+        "sphere {index} lies {spread:.3e} radii from the aggregate's centre, beyond the \
+         {MAX_SPREAD:e} radii an aggregate may span (wrong unit or a stray value?)"
+    )]
+    TooSpread {
+        /// 0-based index of the sphere.
+        index: usize,
+        /// Its distance from the median centre over the largest radius.
+        spread: f64,
+    },
     /// Column order or unit could not be detected.
     #[error("{0}")]
     Ambiguous(String),
@@ -435,11 +446,12 @@ pub fn parse_aggregate(
     let radii: Vec<f64> = values.iter().map(|v| v[m[3]]).collect();
     let (scale, factor, scale_detected) = resolve_scale(&radii, opts)
         .map_err(|msg| err(name, rows[0].0, m[3] + 1, ReadErrorKind::Ambiguous(msg)))?;
-    let positions = values
+    let positions: Vec<Vector3<f64>> = values
         .iter()
         .map(|v| Vector3::new(v[m[0]], v[m[1]], v[m[2]]) * factor)
         .collect();
-    let radii = radii.iter().map(|r| r * factor).collect();
+    let radii: Vec<f64> = radii.iter().map(|r| r * factor).collect();
+    check_spread(&positions, &radii).map_err(|(k, kind)| err(name, rows[k].0, 0, kind))?;
     Ok(ReadAggregate {
         positions,
         radii,
@@ -453,6 +465,55 @@ pub fn parse_aggregate(
             factor,
         },
     })
+}
+
+/// Largest distance of a sphere from the aggregate's centre (the coordinate-wise
+/// median, which a stray value cannot move), in units of the largest radius,
+/// that a file may hold: 1e6 radii is a thousand times the radius of gyration
+/// of a million-particle aggregate (Df 1.8, kf 1.4), and keeps gap round-off
+/// (extent times eps) below 1e-9 r. Beyond it a coordinate is in the wrong
+/// unit or stray, and sums of squares may overflow.
+pub const MAX_SPREAD: f64 = 1e6;
+
+/// The sphere farthest from the median centre, with its spread, if beyond
+/// [`MAX_SPREAD`] largest radii.
+fn check_spread(positions: &[Vector3<f64>], radii: &[f64]) -> Result<(), (usize, ReadErrorKind)> {
+    let median = |c: usize| {
+        let mut v: Vec<f64> = positions.iter().map(|x| x[c]).collect();
+        v.sort_unstable_by(f64::total_cmp);
+        let n = v.len();
+        // Halves first: no overflow for any finite coordinates.
+        v[(n - 1) / 2] / 2.0 + v[n / 2] / 2.0
+    };
+    let centre = Vector3::new(median(0), median(1), median(2));
+    let r_max = radii.iter().copied().fold(0.0f64, f64::max);
+    let (mut worst, mut spread) = (0, 0.0f64);
+    for (k, x) in positions.iter().enumerate() {
+        // Scaled by its largest component before squaring: only a
+        // difference beyond f64's range overflows.
+        let d = (x - centre) / r_max;
+        let m = d.amax();
+        let s = if m > 0.0 { m * (d / m).norm() } else { m };
+        // Negated, so that an overflow to inf or NaN counts as beyond.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(s <= spread) {
+            (worst, spread) = (k, s);
+            if s.is_nan() {
+                break;
+            }
+        }
+    }
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    if !(spread <= MAX_SPREAD) {
+        return Err((
+            worst,
+            ReadErrorKind::TooSpread {
+                index: worst,
+                spread,
+            },
+        ));
+    }
+    Ok(())
 }
 
 fn detect_columns(values: &[[f64; 4]]) -> Result<Columns, String> {
@@ -550,6 +611,7 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         return Err(err(name, pline, 2, ReadErrorKind::Empty));
     }
     let mut coords = Vec::with_capacity(3 * n);
+    let mut point_line = Vec::with_capacity(n);
     let mut k = pi + 3;
     let on_line = |line: usize, k: usize| -> usize {
         toks[..k].iter().rev().take_while(|t| t.0 == line).count() + 1
@@ -569,6 +631,9 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
                     found: coords.len() % 3,
                 },
             ));
+        }
+        if coords.len() % 3 == 0 {
+            point_line.push(line);
         }
         coords.push(number(name, line, on_line(line, k), t)?);
         k += 1;
@@ -611,11 +676,12 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
     }
     let (scale, factor, scale_detected) = resolve_scale(&radii, opts)
         .map_err(|m| err(name, where_[0].0, where_[0].1, ReadErrorKind::Ambiguous(m)))?;
-    let positions = coords
+    let positions: Vec<Vector3<f64>> = coords
         .chunks(3)
         .map(|c| Vector3::new(c[0], c[1], c[2]) * factor)
         .collect();
-    let radii = radii.into_iter().map(|r| r * factor).collect();
+    let radii: Vec<f64> = radii.into_iter().map(|r| r * factor).collect();
+    check_spread(&positions, &radii).map_err(|(k, kind)| err(name, point_line[k], 0, kind))?;
     Ok(ReadAggregate {
         positions,
         radii,

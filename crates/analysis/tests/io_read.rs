@@ -178,3 +178,45 @@ fn missing_file_is_an_io_error() {
         "{e}"
     );
 }
+
+#[test]
+fn a_sphere_beyond_the_plausible_extent_is_named() {
+    // 1e300 m would overflow Rg (a sum of squares) to inf; 1.7e308 overflows the centroid
+    // sum too. Both must be refused with the sphere's line, not analysed as garbage.
+    for far in ["1e300", "1.7e308", "-1.7e308"] {
+        let e = error(&format!(
+            "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n{far},0,0,1.4e-8\n"
+        ));
+        assert_eq!(e.line, 4, "{far}: {e}");
+        assert!(
+            matches!(e.kind, ReadErrorKind::TooSpread { index: 2, .. }),
+            "{far}: {e}"
+        );
+        assert!(
+            e.to_string().contains("radii from the aggregate's centre"),
+            "{e}"
+        );
+    }
+    // In radius units (the authors' r x y z files), and in VTK.
+    let e = error("1 0 0 0\n1 2 0 0\n1 0 3e6 0\n");
+    assert!(
+        matches!(e.kind, ReadErrorKind::TooSpread { index: 2, .. }),
+        "{e}"
+    );
+    let vtk = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 double\n0 0 0\n2.8e-8 0 0\n1 0 0\nPOINT_DATA 3\nSCALARS radius double 1\nLOOKUP_TABLE default\n1.4e-8\n1.4e-8\n1.4e-8\n";
+    let e = error(vtk);
+    assert_eq!(e.line, 8, "{e}");
+    assert!(
+        matches!(e.kind, ReadErrorKind::TooSpread { index: 2, .. }),
+        "{e}"
+    );
+    // Just inside the limit: two spheres 1.9e6 radii apart are each 0.95e6 from their median.
+    let a = parse_aggregate("1 0 0 0\n1 1.9e6 0 0\n", "ok.txt", &opts()).unwrap();
+    assert_eq!(a.positions.len(), 2);
+    // Just outside it: 2.1e6 apart (equally far: the first is named).
+    let e = error("1 0 0 0\n1 2.1e6 0 0\n");
+    assert!(
+        matches!(e.kind, ReadErrorKind::TooSpread { index: 0, .. }),
+        "{e}"
+    );
+}

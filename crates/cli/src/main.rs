@@ -7,7 +7,7 @@ mod generate;
 mod output;
 mod restructure;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 /// Discrete-element simulator of soot-aggregate mechanics.
@@ -33,7 +33,18 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    // Negative numbers are values, not flags: `--dt -1` then reaches the
+    // parameter checks and gets their message ("must be > 0").
+    let command = Cli::command().mut_subcommands(|sub| {
+        sub.mut_args(|a| {
+            let values = a.get_action().takes_values();
+            a.allow_negative_numbers(values)
+        })
+    });
+    let parsed = command
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(cli) => cli,
         Err(e) => {
             // clap prints help/version on stdout with exit 0, usage errors with exit 2.

@@ -197,8 +197,19 @@ fn malformed_inputs_exit_2_with_file_line_column() {
     expect_error("", "e.txt", "1:0: no spheres");
     let out = soot(&["analyze", "/nonexistent/agg.csv"]);
     assert_eq!(out.status.code(), Some(2));
+    expect_error(
+        "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n1e300,0,0,1.4e-8\n",
+        "f.csv",
+        "4:0: sphere 2 lies 7.143e307 radii",
+    );
+    // A negative value reaches the parameter check (it is not taken for a flag).
     let out = soot(&["analyze", "--radius", "-1", "/nonexistent/agg.csv"]);
     assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--radius") && !err.contains("unexpected argument"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -381,13 +381,23 @@ fn malformed_config_gives_clear_errors() {
     let o = soot(&["--config", "/nonexistent/x.toml"], tmp.path());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("/nonexistent/x.toml"));
+    // Negative values are values, and get the parameter's own message.
+    for (flag, needle) in [("--dt", "restructuring.dt"), ("--psi", "capillary.psi")] {
+        let o = soot(&[flag, "-1", "--quiet"], tmp.path());
+        assert_eq!(o.status.code(), Some(2), "{flag}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{flag}: {}", stderr(&o));
+    }
 }
 
 #[test]
 fn malformed_aggregate_file_gives_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &str); 3] = [
+    let cases: [(&str, &str); 4] = [
         ("x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0\n", "missing column"),
+        (
+            "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n0,1e300,0,1.4e-8\n",
+            "radii from the aggregate's centre",
+        ),
         (
             "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,zero,1.4e-8\n",
             "not a number",

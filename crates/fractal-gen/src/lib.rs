@@ -457,6 +457,28 @@ fn draw_radii(p: &Params) -> Vec<f64> {
     }
 }
 
+/// A number for messages: four decimals in the usual range, scientific
+/// notation outside it (Rust's `{}` writes 1e-300 with 300 digits).
+struct Num(f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || (1e-3..1e6).contains(&a) {
+            // Shortest form that reads back, capped at four decimals.
+            let four = format!("{:.4}", self.0);
+            let short = self.0.to_string();
+            f.write_str(if short.len() < four.len() {
+                &short
+            } else {
+                &four
+            })
+        } else {
+            write!(f, "{:.4e}", self.0)
+        }
+    }
+}
+
 fn check_bounds(p: &Params) -> Result<(), GenError> {
     let law = law_radius_of_gyration(p.n, p.df, p.kf, 1.0);
     let (min, max) = rg_bounds(p.n);
@@ -467,9 +489,15 @@ fn check_bounds(p: &Params) -> Result<(), GenError> {
         return Err(GenError::Infeasible {
             param: "kf",
             reason: format!(
-                "with n = {}, df = {}, kf = {} the law demands Rg = {:.4} r, above the straight-chain \
+                "with n = {}, df = {}, kf = {} the law demands Rg = {} r, above the straight-chain \
                  maximum {:.4} r of {} touching spheres; kf must be at least {:.4} at this df",
-                p.n, p.df, p.kf, law, max, p.n, kf_lo
+                p.n,
+                p.df,
+                Num(p.kf),
+                Num(law),
+                max,
+                p.n,
+                kf_lo
             ),
         });
     }
@@ -477,9 +505,15 @@ fn check_bounds(p: &Params) -> Result<(), GenError> {
         return Err(GenError::Infeasible {
             param: "kf",
             reason: format!(
-                "with n = {}, df = {}, kf = {} the law demands Rg = {:.4} r, below the minimum {:.4} r \
+                "with n = {}, df = {}, kf = {} the law demands Rg = {} r, below the minimum {:.4} r \
                  possible for {} non-overlapping spheres; kf must be at most {:.4} at this df",
-                p.n, p.df, p.kf, law, min, p.n, kf_hi
+                p.n,
+                p.df,
+                Num(p.kf),
+                Num(law),
+                min,
+                p.n,
+                kf_hi
             ),
         });
     }
@@ -487,7 +521,7 @@ fn check_bounds(p: &Params) -> Result<(), GenError> {
 }
 
 fn explain(p: &Params, f: Option<Failure>) -> GenError {
-    let head = format!("n = {}, df = {}, kf = {}", p.n, p.df, p.kf);
+    let head = format!("n = {}, df = {}, kf = {}", p.n, p.df, Num(p.kf));
     let compact = |what: String| GenError::NoPlacement {
         param: "df",
         reason: format!("{head}: {what} (the law is too compact for the search; lower df or kf)"),

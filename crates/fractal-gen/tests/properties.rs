@@ -218,6 +218,13 @@ fn errors_are_one_line() {
         let e = generate(&p).unwrap_err().to_string();
         assert!(!e.contains('\n') && !e.is_empty(), "{e}");
     }
+    // Extreme values are written in scientific notation, not as 300 digits.
+    for (kf, needle) in [(1e-300, "kf = 1.0000e-300"), (1e300, "kf = 1.0000e300")] {
+        let e = generate(&Params::new(150, 1.8, kf))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle) && e.len() < 300, "{e}");
+    }
 }
 
 /// Reading back the CSV that the CLI writes reproduces the cluster bit for bit.
