@@ -502,6 +502,91 @@ fn integrators_show_their_documented_order() {
     );
 }
 
+/// Three spheres in a line along x (contacts 0-1 and 1-2), held at the
+/// capillary equilibrium overlap (psi / k_n) so that neither contact opens,
+/// with undamped friction: sphere 1 moves along z and sphere 2 with `v2`.
+/// Returns the positions after 20 ps of steps `dt`, the friction's
+/// dissipated work (slip only, since nothing else dissipates) and whether the
+/// contacts stayed closed at every step.
+fn slide(v2: Vec3, mu_t: f64, mu_r: f64, dt: f64) -> (Vec<Vec3>, f64, bool) {
+    let cap = CapillaryParams::default();
+    let mut f = FrictionParams::default().undamped();
+    (f.mu_t, f.mu_r, f.mu_o) = (mu_t, mu_r, mu_r);
+    let d = 2.0 * R - cap.psi / f.k_n;
+    let mut p = particles(
+        (0..3).map(|k| Vec3::new(k as f64 * d, 0.0, 0.0)).collect(),
+        vec![R; 3],
+    );
+    let mut sc = scene(
+        vec![
+            Box::new(LudingFriction::new(f).unwrap()),
+            Box::new(Capillary::new(cap).unwrap()),
+        ],
+        &[],
+        &p,
+        70e-9,
+    );
+    p.vel[1] = Vec3::new(0.0, 0.0, 0.3);
+    p.vel[2] = v2;
+    let mut vv = VelocityVerlet;
+    let mut closed = true;
+    for _ in 0..(20e-12 / dt).round() as usize {
+        vv.step(&mut p, &mut sc, dt).unwrap();
+        closed &= sc.contact_count() == 2;
+    }
+    let slip = sc.energy(&mut p).dissipated[0].1;
+    (p.pos.clone(), slip, closed)
+}
+
+/// Error ratios of `slide` from 2 DT to DT and from DT to DT/2, against a
+/// run at DT/32 (RMS position error).
+fn slide_error_ratios(v2: Vec3, mu_t: f64, mu_r: f64) -> [f64; 2] {
+    let (reference, slip, closed) = slide(v2, mu_t, mu_r, DT / 32.0);
+    assert!(closed, "a contact opened: the scene must keep both closed");
+    assert!(
+        (mu_t < 1e3) == (slip > 0.0),
+        "slip work {slip:e} J for mu_t = {mu_t}, mu_r = {mu_r}"
+    );
+    let err = |dt: f64| {
+        let (x, _, _) = slide(v2, mu_t, mu_r, dt);
+        let sq: f64 = x
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).norm_squared())
+            .sum();
+        (sq / 3.0).sqrt()
+    };
+    let e = [err(2.0 * DT), err(DT), err(DT / 2.0)];
+    [e[0] / e[1], e[1] / e[2]]
+}
+
+/// Where velocity Verlet loses its order with frictional contacts
+/// (docs/PERFORMANCE.md, *Accuracy against cost*): with no slip, and with
+/// slip whose direction stays fixed, halving dt divides the error by 4; when
+/// the slip directions turn, by 2. Luding's slip reset puts the spring on
+/// the Coulomb limit along the test force, and the part of the step's
+/// increment along the old spring, which the reset removes, also shortens
+/// the turn of its direction: an O(dt^2) error per step. Bands: 2^p with
+/// margins around the measured 4.00 to 4.26 and 2.12. With the along-part
+/// halved in the reset (an experiment, not the paper's algorithm) the turning
+/// case measured 4.1 and 4.5, so this test tells the two apart.
+#[test]
+fn velocity_verlet_is_second_order_unless_slip_directions_turn() {
+    let straight = Vec3::new(0.0, 0.0, -0.1);
+    let turning = Vec3::new(0.0, 0.2, -0.1);
+    for (name, v2, mu_t, mu_r, lo, hi) in [
+        ("no slip", turning, 1e9, 1e9, 3.5, 4.5),
+        ("straight slip", straight, 1.0, 0.1, 3.3, 4.7),
+        ("turning slip", turning, 1.0, 0.1, 1.8, 2.6),
+    ] {
+        let r = slide_error_ratios(v2, mu_t, mu_r);
+        assert!(
+            r.iter().all(|&x| (lo..=hi).contains(&x)),
+            "{name}: error ratios {r:?} per halving of dt, expected {lo} to {hi}"
+        );
+    }
+}
+
 /// The neighbour list only decides which pairs are looked at: every model
 /// applies its own range, so a longer Verlet radius or another rebuild period
 /// adds pairs that contribute exactly zero and must leave the trajectory
