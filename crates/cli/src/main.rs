@@ -4,6 +4,7 @@
 mod analyze;
 mod font;
 mod generate;
+mod interrupt;
 mod output;
 mod restructure;
 
@@ -57,7 +58,9 @@ fn main() -> ExitCode {
         Command::Deposit | Command::Indent => Err(output::CliError::usage(
             "this scene is not implemented yet; available: generate, restructure, analyze",
         )),
-        Command::Restructure(a) => restructure::run(*a),
+        Command::Restructure(a) => interrupt::install()
+            .map_err(output::CliError::runtime)
+            .and_then(|()| restructure::run(*a)),
         Command::Analyze(a) => analyze::run(a),
     };
     match result {

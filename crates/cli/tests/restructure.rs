@@ -863,3 +863,114 @@ fn ensemble_input_errors_and_failed_members_are_reported() {
     );
     assert!(forced.join("seed-1/last_good.csv").exists());
 }
+
+/// Start `soot restructure ARGS` in `cwd`, wait until it has written `watch`
+/// and run a little, then send SIGINT; its output once it exits.
+fn interrupt_after_start(args: &[&str], cwd: &Path, watch: &Path) -> Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_soot"))
+        .arg("restructure")
+        .args(args)
+        .current_dir(cwd)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run soot");
+    let t0 = std::time::Instant::now();
+    while !watch.exists() {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "{} never appeared",
+            watch.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(killed.success());
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn ctrl_c_pauses_a_run_with_its_checkpoint_and_resume_continues_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    // 4e6 steps: far longer than the wait before the signal.
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend_from_slice(&["--duration", "2e-8", "--out", out.to_str().unwrap()]);
+    let o = interrupt_after_start(&args, tmp.path(), &out.join("config.toml"));
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["stop"]["reason"], "interrupted");
+    assert_eq!(s["stop"]["complete"], false);
+    let step = s["steps"].as_u64().unwrap();
+    assert!(step > 0 && step < 4_000_000, "paused at step {step}");
+    assert!(out.join("checkpoint.bin").is_file() && out.join("final.csv").is_file());
+    // The resumed run continues from the paused step.
+    let o = soot(
+        &[
+            "--resume",
+            out.to_str().unwrap(),
+            "--max-steps",
+            "50",
+            "--quiet",
+        ],
+        tmp.path(),
+    );
+    ok(&o);
+    let s = summary(&out);
+    assert_eq!(s["steps"].as_u64().unwrap(), step + 50);
+    assert_eq!(s["steps_this_invocation"].as_u64().unwrap(), 50);
+}
+
+#[test]
+fn ctrl_c_pauses_an_ensemble_and_resume_starts_the_members_not_started() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("e");
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend_from_slice(&[
+        "--seeds",
+        "1-3",
+        "--jobs",
+        "1",
+        "--duration",
+        "2e-8",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let watch = out.join("seed-1").join("config.toml");
+    let o = interrupt_after_start(&args, tmp.path(), &watch);
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
+    let status: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(status, ["paused", "not started", "not started"], "{csv}");
+    assert!(!out.join("seed-2").exists());
+    let o = soot(
+        &[
+            "--resume",
+            out.to_str().unwrap(),
+            "--max-steps",
+            "20",
+            "--quiet",
+        ],
+        tmp.path(),
+    );
+    ok(&o);
+    let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l.split(',').nth(1) == Some("paused")),
+        "{csv}"
+    );
+    let first = summary(&out.join("seed-1"))["steps"].as_u64().unwrap();
+    assert!(first > 20, "seed 1 resumed from its pause: {first} steps");
+    assert_eq!(summary(&out.join("seed-3"))["steps"].as_u64().unwrap(), 20);
+}

@@ -227,21 +227,25 @@ fn execute(
         .build()
         .map_err(|e| CliError::runtime(format!("cannot start {jobs} threads: {e}")))?;
     let wall0 = Instant::now();
-    let results: Vec<(u64, Result<(), CliError>)> = pool.install(|| {
+    let results: Vec<(u64, Option<Result<(), CliError>>)> = pool.install(|| {
         tasks
             .into_par_iter()
             .map(|(seed, task)| {
                 let dir = member_dir(out, seed);
+                if crate::interrupt::requested() && !matches!(task, Task::Done) {
+                    // Not started: a later --resume starts or resumes it as before.
+                    return (seed, None);
+                }
                 let r = match task {
                     Task::Start(cfg) => run::start(*cfg, &dir, &member_opts),
                     Task::Resume => checkpoint::load(&dir)
                         .map_err(CliError::usage)
                         .and_then(|ck| run::resume(ck, &dir, &member_opts)),
-                    Task::Done => return (seed, Ok(())),
+                    Task::Done => return (seed, Some(Ok(()))),
                 };
                 let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
                 bar.set_message(format!("{k}/{n} members"));
-                (seed, r)
+                (seed, Some(r))
             })
             .collect()
     });
@@ -345,7 +349,7 @@ fn series_csv(out: &Path, seeds: &[u64]) -> (String, Vec<f64>, Vec<Vec<analysis:
 /// print the statistics, and turn member failures into one error.
 fn report(
     out: &Path,
-    results: &[(u64, Result<(), CliError>)],
+    results: &[(u64, Option<Result<(), CliError>>)],
     jobs: usize,
     wall: f64,
     plot: bool,
@@ -359,18 +363,18 @@ fn report(
     csv.push('\n');
     let (mut initial, mut fin): (Vec<Vec<f64>>, Vec<Vec<f64>>) =
         (vec![Vec::new(); 4], vec![Vec::new(); 4]);
-    let (mut complete, mut paused) = (0usize, Vec::new());
+    let (mut complete, mut paused, mut not_started) = (0usize, Vec::new(), Vec::new());
     let mut complete_seeds = Vec::new();
     let mut failures = Vec::new();
     let mut member_wall = Vec::new();
     for (seed, r) in results {
         let summary = member_summary(&member_dir(out, *seed));
-        let status = match (r, &summary) {
-            (Err(e), _) => {
+        let status = match (r.as_ref(), &summary) {
+            (Some(Err(e)), _) => {
                 failures.push((*seed, e.to_string(), e.exit_code()));
                 "failed"
             }
-            (Ok(()), Some(s)) if s.stop.complete => {
+            (Some(Ok(())), Some(s)) if s.stop.complete => {
                 complete += 1;
                 complete_seeds.push(*seed);
                 let (a, b) = (quantities(&s.initial), quantities(&s.fin));
@@ -384,11 +388,15 @@ fn report(
                     "complete"
                 }
             }
-            (Ok(()), Some(_)) => {
+            (_, Some(_)) => {
                 paused.push(*seed);
                 "paused"
             }
-            (Ok(()), None) => {
+            (None, None) => {
+                not_started.push(*seed);
+                "not started"
+            }
+            (Some(Ok(())), None) => {
                 failures.push((*seed, "no summary.json was written".into(), 1));
                 "failed"
             }
@@ -437,6 +445,7 @@ fn report(
         "members": results.len(),
         "complete": complete,
         "paused": paused,
+        "not_started": not_started,
         "failed": failures.iter().map(|(s, m, _)| serde_json::json!({ "seed": s, "message": m })).collect::<Vec<_>>(),
         "statistics_over": "complete members; ci95 is the Student-t 95 % interval of the mean",
         "initial": by_name(&initial),
@@ -471,18 +480,43 @@ fn report(
             show(2)
         );
     }
-    if !paused.is_empty() {
+    if !not_started.is_empty() {
+        println!("  {} members not started", not_started.len());
+    }
+    if !paused.is_empty() || !not_started.is_empty() {
         println!(
             "  continue the paused members with --resume {}",
             out.display()
         );
     }
     println!("wrote {written} in {}", out.display());
-    if failures.is_empty() {
+    let interrupted = crate::interrupt::requested();
+    if failures.is_empty() && !interrupted {
         return Ok(());
     }
-    let code = failures.iter().map(|f| f.2).max().unwrap_or(1);
-    let mut msg = format!("{} of {} members failed:", failures.len(), results.len());
+    let mut code = failures.iter().map(|f| f.2).max().unwrap_or(0);
+    let mut msg = String::new();
+    if interrupted {
+        code = code.max(crate::interrupt::EXIT_CODE);
+        let _ = write!(
+            msg,
+            "interrupted: {} members paused, {} not started; continue with soot restructure --resume {}",
+            paused.len(),
+            not_started.len(),
+            out.display()
+        );
+    }
+    if !failures.is_empty() {
+        if !msg.is_empty() {
+            msg.push('\n');
+        }
+        let _ = write!(
+            msg,
+            "{} of {} members failed:",
+            failures.len(),
+            results.len()
+        );
+    }
     for (seed, m, _) in &failures {
         let _ = write!(msg, "\n  seed {seed}: {}", m.lines().next().unwrap_or(""));
     }

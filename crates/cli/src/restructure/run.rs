@@ -194,6 +194,8 @@ enum Stop {
     Duration,
     Steady(String),
     MaxSteps,
+    /// Ctrl-C or SIGTERM ([`crate::interrupt`]): paused like `MaxSteps`.
+    Interrupted,
     Guard(String),
 }
 
@@ -203,8 +205,13 @@ impl Stop {
             Stop::Duration => "duration",
             Stop::Steady(_) => "steady",
             Stop::MaxSteps => "max_steps",
+            Stop::Interrupted => "interrupted",
             Stop::Guard(_) => "guard",
         }
+    }
+    /// A pause: the run continues with `--resume` from the checkpoint written now.
+    fn is_pause(&self) -> bool {
+        matches!(self, Stop::MaxSteps | Stop::Interrupted)
     }
     fn describe(&self, total: u64) -> String {
         match self {
@@ -212,6 +219,9 @@ impl Stop {
             Stop::Steady(m) => m.clone(),
             Stop::MaxSteps => {
                 "--max-steps reached: the run is paused; continue it with --resume".to_string()
+            }
+            Stop::Interrupted => {
+                "interrupted by a signal: the run is paused; continue it with --resume".to_string()
             }
             Stop::Guard(m) => m.clone(),
         }
@@ -468,13 +478,18 @@ impl Sim {
         let every = self.cfg.guard.every;
         let dt = self.dt();
         while self.scene.state.step < self.total {
-            if let Some(m) = opts.max_steps {
-                if self.scene.state.step - start_step >= m {
-                    if let Err(msg) = self.guard() {
-                        return Ok((Stop::Guard(msg), self.scene.state.step - start_step));
-                    }
-                    return Ok((Stop::MaxSteps, self.scene.state.step - start_step));
+            let pause = if crate::interrupt::requested() {
+                Some(Stop::Interrupted)
+            } else {
+                opts.max_steps
+                    .filter(|&m| self.scene.state.step - start_step >= m)
+                    .map(|_| Stop::MaxSteps)
+            };
+            if let Some(stop) = pause {
+                if let Err(msg) = self.guard() {
+                    return Ok((Stop::Guard(msg), self.scene.state.step - start_step));
                 }
+                return Ok((stop, self.scene.state.step - start_step));
             }
             self.integ
                 .step(&mut self.p, &mut self.scene, dt)
@@ -557,14 +572,14 @@ impl Sim {
             let csv = analysis::io::write_csv(&self.p.pos, &self.p.radius);
             self.write("final.csv", csv.as_bytes())?;
             // The final state gets a snapshot; a pause does not (the resumed run must match a straight one).
-            if self.cfg.output.vtk_every > 0 && !matches!(stop, Stop::MaxSteps) {
+            if self.cfg.output.vtk_every > 0 && !stop.is_pause() {
                 self.snapshot()?;
             }
         }
         // A paused run needs its checkpoint; so does a completed one that left an
         // earlier checkpoint behind, or a later --resume would repeat its tail.
         let stale = matches!(stop, Stop::Duration) && self.out.join(checkpoint::FILE).is_file();
-        if matches!(stop, Stop::MaxSteps) || stale {
+        if stop.is_pause() || stale {
             self.checkpoint(wall_total)?;
         }
         if self.cfg.output.plot && !self.prog.rows.is_empty() {
@@ -858,7 +873,7 @@ fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
             sim.out.display()
         ))),
         _ if !opts.log => Ok(()),
-        _ => {
+        stop => {
             println!(
                 "restructure: stopped at step {step} (t = {:e} s): {}\n  coordination number {:.3} -> {:.3}, 3D convexity {:.3} -> {:.3}, 2D convexity {:.3} -> {:.3}, Rg {:.3e} -> {:.3e} m\n  {steps_now} steps in {wall_now:.1} s ({sps:.0} steps/s)\nwrote {files} in {}",
                 step as f64 * sim.dt(),
@@ -873,6 +888,15 @@ fn drive(mut sim: Sim, opts: &RunOptions) -> Result<(), CliError> {
                 fin.radius_of_gyration,
                 sim.out.display()
             );
+            if *stop == Stop::Interrupted {
+                return Err(CliError::with_code(
+                    format!(
+                        "interrupted at step {step}; continue with soot restructure --resume {}",
+                        sim.out.display()
+                    ),
+                    crate::interrupt::EXIT_CODE,
+                ));
+            }
             Ok(())
         }
     }
