@@ -51,15 +51,21 @@ pub struct FractalDimension {
     pub points: usize,
 }
 
+/// Lower end of the pair-correlation fit in mean radii: the centre distance
+/// of neighbours with a surface gap of 1 % of a diameter (Eq. 26).
+pub const FIRST_SHELL: f64 = 2.02;
+
 /// Fractal dimension of one aggregate from the slope of its pair-correlation (mass–radius)
 /// relation: `C(R)`, the number of ordered pairs of centres closer than `R`, scales as
 /// `N R^D_f` in the fractal range. `D_f` is the least-squares slope of `ln C` against `ln R`
-/// at 12 log-spaced radii from `2 r` (the touching first neighbours) to `2 R_g` (where the
+/// at 12 log-spaced radii from [`FIRST_SHELL`] `r` (just beyond the touching first
+/// neighbours, so that rounding of their distances cannot change the count) to `2 R_g` (where the
 /// finite size has bent the curve), with `r` the mean radius; `std_error` is the slope's
 /// standard error from the residuals. The cumulative counts are correlated and the window
 /// is a choice, so the error is a fit statistic, not a full uncertainty: on the authors'
-/// Df = 1.8 aggregates the estimate is 1.86 (N = 50), 1.89 (N = 150) and 1.84 (N = 300),
-/// and moving the window to `[4 r, R_g]` changes it by up to 0.15. Returns `None` for fewer than 8
+/// Df = 1.8 aggregates the estimate is 1.68 (N = 50), 1.74 (N = 150) and 1.73 (N = 300)
+/// (finite size bends the curve: generated Df = 1.8 aggregates give 1.74 to 1.76 at
+/// N = 3,000), and moving the window to `[4 r, R_g]` raises it by 0.04 to 0.18. Returns `None` for fewer than 8
 /// spheres or when `R_g < 3 r` (too compact to have a fractal range).
 pub fn fractal_dimension(positions: &[Vector3<f64>], radii: &[f64]) -> Option<FractalDimension> {
     let n = positions.len().min(radii.len());
@@ -68,7 +74,11 @@ pub fn fractal_dimension(positions: &[Vector3<f64>], radii: &[f64]) -> Option<Fr
     }
     let r = radii[..n].iter().sum::<f64>() / n as f64;
     let rg = radius_of_gyration(positions, radii);
-    let (lo, hi) = (2.0 * r, 2.0 * rg);
+    // Just beyond the first shell: touching pairs sit at 2 r give or take
+    // rounding, so C(2 r) itself counts a random part of them (half, for a
+    // generated aggregate). 2.02 r, the neighbour distance of Eq. 26, counts
+    // the whole shell.
+    let (lo, hi) = (FIRST_SHELL * r, 2.0 * rg);
     if rg < 3.0 * r {
         return None;
     }

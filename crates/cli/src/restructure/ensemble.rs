@@ -490,7 +490,9 @@ fn report(
         );
     }
     println!("wrote {written} in {}", out.display());
-    let interrupted = crate::interrupt::requested();
+    // A signal that came after the last member finished changes nothing.
+    let interrupted =
+        crate::interrupt::requested() && !(paused.is_empty() && not_started.is_empty());
     if failures.is_empty() && !interrupted {
         return Ok(());
     }
