@@ -94,12 +94,15 @@ pub enum Columns {
 /// Length unit of a file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 pub enum Scale {
-    /// Detect from the radii: a median radius in [0.05, 50] means units of the primary
-    /// radius, below 1e-4 means metres; anything else is ambiguous.
+    /// Detect from the median radius: below 1e-4, metres; in [0.25, 4], units of the
+    /// primary radius (monodisperse files hold 1); in [5, 500], nanometres (soot
+    /// primaries are 5 to 40 nm); anything else is ambiguous and needs the unit given.
     #[default]
     Auto,
     /// Metres.
     Metres,
+    /// Nanometres.
+    Nanometres,
     /// Units of the primary-particle radius (multiplied by [`ReadOptions::primary_radius`]).
     Radius,
 }
@@ -177,6 +180,7 @@ impl std::fmt::Display for Detected {
         };
         let unit = match self.scale {
             Scale::Radius => format!("radius units x {:e} m", self.factor),
+            Scale::Nanometres => "nanometres".to_string(),
             _ => "metres".to_string(),
         };
         let uhow = if self.scale_detected {
@@ -448,9 +452,9 @@ pub fn parse_aggregate(
         .map_err(|msg| err(name, rows[0].0, m[3] + 1, ReadErrorKind::Ambiguous(msg)))?;
     let positions: Vec<Vector3<f64>> = values
         .iter()
-        .map(|v| Vector3::new(v[m[0]], v[m[1]], v[m[2]]) * factor)
+        .map(|v| Vector3::new(v[m[0]], v[m[1]], v[m[2]]).map(|x| in_metres(x, scale, factor)))
         .collect();
-    let radii: Vec<f64> = radii.iter().map(|r| r * factor).collect();
+    let radii: Vec<f64> = radii.iter().map(|&r| in_metres(r, scale, factor)).collect();
     check_spread(&positions, &radii).map_err(|(k, kind)| err(name, rows[k].0, 0, kind))?;
     Ok(ReadAggregate {
         positions,
@@ -532,21 +536,36 @@ fn detect_columns(values: &[[f64; 4]]) -> Result<Columns, String> {
     Err("cannot tell whether the radius is the first or the last column; pass --columns xyzr or --columns rxyz".into())
 }
 
+/// A length read in `scale` (with its `factor`), in metres. Nanometres are
+/// divided by 1e9, which rounds `14` to the same double as the literal `14e-9`
+/// (multiplying by 1e-9 would be an ulp off).
+fn in_metres(x: f64, scale: Scale, factor: f64) -> f64 {
+    if scale == Scale::Nanometres {
+        x / 1e9
+    } else {
+        x * factor
+    }
+}
+
 fn resolve_scale(radii: &[f64], opts: &ReadOptions) -> Result<(Scale, f64, bool), String> {
     match opts.scale {
         Scale::Metres => Ok((Scale::Metres, 1.0, false)),
+        Scale::Nanometres => Ok((Scale::Nanometres, 1e-9, false)),
         Scale::Radius => Ok((Scale::Radius, opts.primary_radius, false)),
         Scale::Auto => {
             let mut r = radii.to_vec();
             r.sort_unstable_by(f64::total_cmp);
             let med = r[r.len() / 2];
-            if (0.05..=50.0).contains(&med) {
+            if (0.25..=4.0).contains(&med) {
                 Ok((Scale::Radius, opts.primary_radius, true))
+            } else if (5.0..=500.0).contains(&med) {
+                Ok((Scale::Nanometres, 1e-9, true))
             } else if med < 1e-4 {
                 Ok((Scale::Metres, 1.0, true))
             } else {
                 Err(format!(
-                    "cannot tell the unit from a median radius of {med}; pass --scale metres or --scale radius"
+                    "cannot tell the unit from a median radius of {med} (radius units hold 0.25 to 4, \
+                     nanometres 5 to 500, metres below 1e-4); pass --scale metres, nanometres or radius"
                 ))
             }
         }
@@ -678,9 +697,12 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         .map_err(|m| err(name, where_[0].0, where_[0].1, ReadErrorKind::Ambiguous(m)))?;
     let positions: Vec<Vector3<f64>> = coords
         .chunks(3)
-        .map(|c| Vector3::new(c[0], c[1], c[2]) * factor)
+        .map(|c| Vector3::new(c[0], c[1], c[2]).map(|x| in_metres(x, scale, factor)))
         .collect();
-    let radii: Vec<f64> = radii.into_iter().map(|r| r * factor).collect();
+    let radii: Vec<f64> = radii
+        .into_iter()
+        .map(|r| in_metres(r, scale, factor))
+        .collect();
     check_spread(&positions, &radii).map_err(|(k, kind)| err(name, point_line[k], 0, kind))?;
     Ok(ReadAggregate {
         positions,

@@ -111,6 +111,39 @@ fn ambiguous_files_need_flags() {
 }
 
 #[test]
+fn nanometre_files_are_detected_and_the_gap_to_radius_units_is_refused() {
+    // Soot primaries of 14 nm written in nanometres.
+    let a = parse_aggregate("x,y,z,r\n0,0,0,14\n28,0,0,14\n", "nm.csv", &opts()).unwrap();
+    assert_eq!(a.detected.scale, Scale::Nanometres);
+    assert!(a.detected.scale_detected);
+    assert_eq!(a.radii, vec![14e-9, 14e-9]);
+    assert_eq!(a.positions[1], Vector3::new(28e-9, 0.0, 0.0));
+    assert!(
+        a.detected.to_string().contains("nanometres"),
+        "{}",
+        a.detected
+    );
+    // Radius units, polydisperse around 1.
+    let a = parse_aggregate("x,y,z,r\n0,0,0,0.8\n2,0,0,1.2\n", "r.csv", &opts()).unwrap();
+    assert_eq!(a.detected.scale, Scale::Radius);
+    // Between the two ranges: refused, with the choices named.
+    let e = parse_aggregate("x,y,z,r\n0,0,0,4.5\n9,0,0,4.5\n", "t.csv", &opts()).unwrap_err();
+    assert!(matches!(e.kind, ReadErrorKind::Ambiguous(_)), "{e}");
+    assert!(e.to_string().contains("nanometres"), "{e}");
+    // Given explicitly, any value is taken in that unit.
+    let a = parse_aggregate(
+        "x,y,z,r\n0,0,0,4.5\n9,0,0,4.5\n",
+        "t.csv",
+        &ReadOptions {
+            scale: Scale::Nanometres,
+            ..opts()
+        },
+    )
+    .unwrap();
+    assert_eq!(a.radii, vec![4.5e-9, 4.5e-9]);
+}
+
+#[test]
 fn header_in_any_order() {
     let a = parse_aggregate("r x y z\n1 2 3 4\n", "t.txt", &opts()).unwrap();
     assert_eq!(a.positions[0], Vector3::new(2.0, 3.0, 4.0) * 14e-9);

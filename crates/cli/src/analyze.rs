@@ -11,11 +11,12 @@ use std::path::{Path, PathBuf};
 
 const JSON_HELP: &str = "\
 Input formats: the generator's CSV (header x,y,z,r, metres); whitespace- or comma-separated
-four-column files in order `x y z r` or `r x y z`, in metres or units of the primary radius
-(e.g. the authors' aggregates, `r x y z` with r = 1); legacy VTK polydata with a `radius`
-point array. The column order and the unit are detected where unambiguous (a radius
-column is positive; a constant end column is the radius; a median radius in [0.05, 50] means
-radius units, below 1e-4 means metres) and the decision is printed (on stderr with --json).
+four-column files in order `x y z r` or `r x y z`, in metres, nanometres or units of the
+primary radius (e.g. the authors' aggregates, `r x y z` with r = 1); legacy VTK polydata with a
+`radius` point array. The column order and the unit are detected where unambiguous (a radius
+column is positive; a constant end column is the radius; a median radius in [0.25, 4] means
+radius units, in [5, 500] nanometres, below 1e-4 metres) and the decision is printed (on stderr
+with --json).
 A directory stands for its *.csv, *.txt, *.dat, *.xyz and *.vtk files, sorted by name.
 
 JSON (--json), one file: one object with exactly the keys
@@ -46,6 +47,9 @@ pub enum ScaleArg {
     Auto,
     /// Lengths in metres.
     Metres,
+    /// Lengths in nanometres.
+    #[value(alias = "nm")]
+    Nanometres,
     /// Lengths in units of the primary radius (multiplied by --radius).
     Radius,
 }
@@ -134,6 +138,7 @@ fn resolve(a: Args) -> Result<Config, CliError> {
     let scale = match a.scale {
         ScaleArg::Auto => Scale::Auto,
         ScaleArg::Metres => Scale::Metres,
+        ScaleArg::Nanometres => Scale::Nanometres,
         ScaleArg::Radius => Scale::Radius,
     };
     Ok(Config {

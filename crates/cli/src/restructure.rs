@@ -73,7 +73,7 @@ pub struct Args {
     #[arg(long, conflicts_with = "aggregate")]
     pub kf: Option<f64>,
     /// Aggregate file instead of a generated one (CSV x,y,z,r, whitespace
-    /// columns x y z r or r x y z in metres or radius units, legacy VTK).
+    /// columns x y z r or r x y z in metres, nanometres or radius units, legacy VTK).
     #[arg(long, value_name = "FILE")]
     pub aggregate: Option<PathBuf>,
     /// Output directory (default: a new folder under runs/).

@@ -96,6 +96,8 @@ pub enum UnitsCfg {
     Auto,
     /// Metres.
     Metres,
+    /// Nanometres.
+    Nanometres,
     /// Units of the primary radius (`particle.radius`).
     Radius,
 }

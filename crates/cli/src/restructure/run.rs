@@ -47,6 +47,7 @@ fn load_aggregate(cfg: &Config) -> Result<Start, CliError> {
                 scale: match a.units {
                     UnitsCfg::Auto => analysis::io::Scale::Auto,
                     UnitsCfg::Metres => analysis::io::Scale::Metres,
+                    UnitsCfg::Nanometres => analysis::io::Scale::Nanometres,
                     UnitsCfg::Radius => analysis::io::Scale::Radius,
                 },
                 primary_radius: cfg.particle.radius,
