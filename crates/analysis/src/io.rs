@@ -320,6 +320,8 @@ pub fn parse_aggregate(
     name: &str,
     opts: &ReadOptions,
 ) -> Result<ReadAggregate, ReadError> {
+    // A byte-order mark (spreadsheet exports) is not part of the data.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
     if first.trim_start().to_ascii_lowercase().starts_with("# vtk") {
         return parse_vtk(text, name, opts);
@@ -334,7 +336,11 @@ pub fn parse_aggregate(
         }
         let cells: Vec<&str> = if t.contains(',') {
             format = Format::Csv;
-            t.split(',').map(str::trim).collect()
+            // A trailing separator (spreadsheet exports) ends the line, it adds no cell.
+            t.trim_end_matches(|c: char| c == ',' || c.is_whitespace())
+                .split(',')
+                .map(str::trim)
+                .collect()
         } else {
             t.split_whitespace().collect()
         };
@@ -357,9 +363,14 @@ pub fn parse_aggregate(
                             name,
                             *line,
                             ci + 1,
-                            ReadErrorKind::Format(format!(
-                                "unknown header column {c:?} (expected x, y, z, r)"
-                            )),
+                            ReadErrorKind::Format(if c.contains(';') {
+                                format!(
+                                    "unknown header column {c:?}: separate columns by commas or \
+                                     whitespace, not semicolons"
+                                )
+                            } else {
+                                format!("unknown header column {c:?} (expected x, y, z, r)")
+                            }),
                         ))
                     }
                 };

@@ -144,6 +144,21 @@ fn nanometre_files_are_detected_and_the_gap_to_radius_units_is_refused() {
 }
 
 #[test]
+fn spreadsheet_exports_are_read() {
+    // A byte-order mark, CRLF line ends and a trailing comma on every line.
+    let text = "\u{feff}x,y,z,r,\r\n0,0,0,1.4e-8,\r\n2.8e-8,0,0,1.4e-8,\r\n";
+    let a = parse_aggregate(text, "excel.csv", &opts()).unwrap();
+    assert_eq!(a.radii, vec![1.4e-8, 1.4e-8]);
+    assert_eq!(a.positions[1], Vector3::new(2.8e-8, 0.0, 0.0));
+    // An empty cell inside a line is still missing.
+    let e = parse_aggregate("x,y,z,r\n0,,0,1.4e-8\n", "t.csv", &opts()).unwrap_err();
+    assert!(matches!(e.kind, ReadErrorKind::MissingColumn { .. }), "{e}");
+    // Semicolons get a message that says so.
+    let e = parse_aggregate("x;y;z;r\n0;0;0;1.4e-8\n", "t.csv", &opts()).unwrap_err();
+    assert!(e.to_string().contains("semicolons"), "{e}");
+}
+
+#[test]
 fn header_in_any_order() {
     let a = parse_aggregate("r x y z\n1 2 3 4\n", "t.txt", &opts()).unwrap();
     assert_eq!(a.positions[0], Vector3::new(2.0, 3.0, 4.0) * 14e-9);
