@@ -865,7 +865,7 @@ fn ensemble_input_errors_and_failed_members_are_reported() {
 }
 
 /// Start `soot restructure ARGS` in `cwd`, wait until it has written `watch`
-/// and run a little, then send SIGINT; its output once it exits.
+/// and run a little, then send SIGINT and SIGTERM; its output once it exits.
 fn interrupt_after_start(args: &[&str], cwd: &Path, watch: &Path) -> Output {
     let child = Command::new(env!("CARGO_BIN_EXE_soot"))
         .arg("restructure")
@@ -885,11 +885,15 @@ fn interrupt_after_start(args: &[&str], cwd: &Path, watch: &Path) -> Output {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .expect("run kill");
-    assert!(killed.success());
+    // Twice at once, as `timeout` delivers it (to the process and to its
+    // group): the same request, not a request to quit at once.
+    for signal in ["-INT", "-TERM"] {
+        let killed = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .expect("run kill");
+        assert!(killed.success());
+    }
     child.wait_with_output().unwrap()
 }
 
