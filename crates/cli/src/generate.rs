@@ -266,9 +266,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map(|(p, _)| p.display().to_string())
             .collect();
         println!(
-            "wrote {} ({} particles, Rg = {:.6e} m, df = {}, kf = {})",
+            "wrote {} ({} particle{}, Rg = {:.6e} m, df = {}, kf = {})",
             names.join(", "),
             agg.len(),
+            if agg.len() == 1 { "" } else { "s" },
             agg.radius_of_gyration(),
             job.params.df,
             job.params.kf

@@ -200,6 +200,36 @@ mod tests {
         }
     }
 
+    /// Sparse sets, whose bounding box is mostly empty: a random walk (a
+    /// chain, like a fractal aggregate's branches), the same with a far
+    /// outlier that forces cells 1e7 to 1e8 times coarser than the Verlet
+    /// radius, and coincident particles.
+    #[test]
+    fn sparse_and_extreme_sets_match_all_pairs() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut walk = vec![Vec3::new(-3.0, 2.0, -7.0)];
+        for _ in 1..600 {
+            let step = Vec3::new(
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+            );
+            let last = walk[walk.len() - 1];
+            walk.push(last + step.normalize() * 0.6);
+        }
+        let mut outlier = walk.clone();
+        outlier.push(Vec3::new(4e9, -1e9, 3e8));
+        outlier.push(Vec3::new(4e9 + 0.5, -1e9, 3e8));
+        let mut twins = walk[..50].to_vec();
+        twins.extend_from_slice(&walk[..50]);
+        for (name, pos) in [("walk", walk), ("outlier", outlier), ("twins", twins)] {
+            let mut nl = NeighborList::new(1.0, 0.1, 20);
+            nl.build(&pos);
+            assert_eq!(nl.pairs, brute(&pos, 1.0), "{name}");
+            assert!(!nl.pairs.is_empty(), "{name}");
+        }
+    }
+
     #[test]
     fn non_finite_positions_terminate_and_drop_out() {
         let pos = vec![

@@ -678,13 +678,16 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     let dt_crit = scene.critical_dt(&p, &VelocityVerlet);
     if opts.log {
         eprintln!(
-        "restructure: {} particles ({}), {} necks of {} candidate pairs (necking {}), {} steps of dt = {:e} s\n\
+        "restructure: {} particle{} ({}), {} neck{} of {} candidate pair{} (necking {}), {} steps of dt = {:e} s\n\
          restructure: critical dt = {:e} s for velocity Verlet (stiffest spring-dashpot, lightest particle, bond network, \
          up to 12 contacts per particle; {:e} s for one undamped spring pair)",
         p.len(),
+        if p.len() == 1 { "" } else { "s" },
         st.source.detail,
         necks.len(),
+        if necks.len() == 1 { "" } else { "s" },
         candidates,
+        if candidates == 1 { "" } else { "s" },
         cfg.restructuring.necking,
         cfg.total_steps(),
         cfg.restructuring.dt,
