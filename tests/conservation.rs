@@ -502,22 +502,19 @@ fn integrators_show_their_documented_order() {
     );
 }
 
-/// Three spheres in a line along x (contacts 0-1 and 1-2), held at the
-/// capillary equilibrium overlap (psi / k_n) so that neither contact opens,
-/// with undamped friction: sphere 1 moves along z and sphere 2 with `v2`.
-/// Returns the positions after 20 ps of steps `dt`, the friction's
-/// dissipated work (slip only, since nothing else dissipates) and whether the
-/// contacts stayed closed at every step.
-fn slide(v2: Vec3, mu_t: f64, mu_r: f64, dt: f64) -> (Vec<Vec3>, f64, bool) {
+/// `n` spheres in a line along x at the capillary equilibrium overlap
+/// (psi / k_n), with capillary attraction and undamped friction whose
+/// tangential, rolling and torsion coefficients are `mu`.
+fn capillary_line(n: usize, mu: [f64; 3]) -> (Particles, Scene) {
     let cap = CapillaryParams::default();
     let mut f = FrictionParams::default().undamped();
-    (f.mu_t, f.mu_r, f.mu_o) = (mu_t, mu_r, mu_r);
+    [f.mu_t, f.mu_r, f.mu_o] = mu;
     let d = 2.0 * R - cap.psi / f.k_n;
-    let mut p = particles(
-        (0..3).map(|k| Vec3::new(k as f64 * d, 0.0, 0.0)).collect(),
-        vec![R; 3],
+    let p = particles(
+        (0..n).map(|k| Vec3::new(k as f64 * d, 0.0, 0.0)).collect(),
+        vec![R; n],
     );
-    let mut sc = scene(
+    let sc = scene(
         vec![
             Box::new(LudingFriction::new(f).unwrap()),
             Box::new(Capillary::new(cap).unwrap()),
@@ -526,6 +523,17 @@ fn slide(v2: Vec3, mu_t: f64, mu_r: f64, dt: f64) -> (Vec<Vec3>, f64, bool) {
         &p,
         70e-9,
     );
+    (p, sc)
+}
+
+/// Three spheres in a line along x (contacts 0-1 and 1-2), held at the
+/// capillary equilibrium overlap (psi / k_n) so that neither contact opens,
+/// with undamped friction: sphere 1 moves along z and sphere 2 with `v2`.
+/// Returns the positions after 20 ps of steps `dt`, the friction's
+/// dissipated work (slip only, since nothing else dissipates) and whether the
+/// contacts stayed closed at every step.
+fn slide(v2: Vec3, mu_t: f64, mu_r: f64, dt: f64) -> (Vec<Vec3>, f64, bool) {
+    let (mut p, mut sc) = capillary_line(3, [mu_t, mu_r, mu_r]);
     p.vel[1] = Vec3::new(0.0, 0.0, 0.3);
     p.vel[2] = v2;
     let mut vv = VelocityVerlet;
@@ -580,6 +588,57 @@ fn velocity_verlet_is_second_order_unless_slip_directions_turn() {
         ("turning slip", turning, 1.0, 0.1, 1.8, 2.6),
     ] {
         let r = slide_error_ratios(v2, mu_t, mu_r);
+        assert!(
+            r.iter().all(|&x| (lo..=hi).contains(&x)),
+            "{name}: error ratios {r:?} per halving of dt, expected {lo} to {hi}"
+        );
+    }
+}
+
+/// Two spheres held at the capillary equilibrium overlap, undamped friction
+/// that can slip only in torsion (`mu_o`), sphere 1 spinning about the line
+/// of centres at 5e9 rad/s. Returns both angular velocities after 20 ps of
+/// steps `dt`, and the work dissipated by slip.
+fn spin(mu_o: f64, dt: f64) -> (Vec<Vec3>, f64) {
+    let (mut p, mut sc) = capillary_line(2, [1e9, 1e9, mu_o]);
+    p.omega[1] = Vec3::new(5e9, 0.0, 0.0);
+    let mut vv = VelocityVerlet;
+    for _ in 0..(20e-12 / dt).round() as usize {
+        vv.step(&mut p, &mut sc, dt).unwrap();
+    }
+    let slip = sc.energy(&mut p).dissipated[0].1;
+    (p.omega.clone(), slip)
+}
+
+/// The second place where velocity Verlet loses its order with friction
+/// (docs/PERFORMANCE.md, *Accuracy against cost*): a spring that reaches its
+/// Coulomb limit within one step. Here the torsion spring of a fresh contact
+/// loads to mu_o f_n / k_o = 1e-14 m in 3 % of the first step (torsion rate
+/// r w = 70 m/s), so the torque jumps from 0 to its limit inside that step,
+/// and the trapezoid rule of the velocity update takes half the step's
+/// impulse: an O(dt) error in w, made once. The sustained slip that follows
+/// has a constant torque, which the integrator follows exactly. Without slip
+/// (mu_o = 1e9) the same spin converges at second order. Bands as in the
+/// slide test (measured 4.00, 4.01 and 2.03, 2.07).
+#[test]
+fn velocity_verlet_is_first_order_when_a_spring_reaches_its_limit_within_a_step() {
+    for (name, mu_o, lo, hi) in [("stick", 1e9, 3.5, 4.5), ("slip", 0.1, 1.8, 2.6)] {
+        let (reference, slip) = spin(mu_o, DT / 32.0);
+        assert!(
+            (mu_o < 1.0) == (slip > 0.0),
+            "{name}: slip work {slip:e} J for mu_o = {mu_o}"
+        );
+        let err = |dt: f64| {
+            let (w, _) = spin(mu_o, dt);
+            let sq: f64 = w
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).norm_squared())
+                .sum();
+            sq.sqrt()
+        };
+        let e = [err(2.0 * DT), err(DT), err(DT / 2.0)];
+        let r = [e[0] / e[1], e[1] / e[2]];
         assert!(
             r.iter().all(|&x| (lo..=hi).contains(&x)),
             "{name}: error ratios {r:?} per halving of dt, expected {lo} to {hi}"
