@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// TOML configuration (sections [restructuring], [aggregate], [particle],
     /// [neighbor_list], [friction], [bond], [vdw], [capillary], [analysis],
-    /// [guard], [steady], [output]; see --print-config). Unknown keys are errors.
+    /// [guard], [steady], [output]; see --print-config). Unknown keys are errors; the reference parameters.toml is read as it is (its other scenes' values are named and not used).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Fraction of touching pairs joined by necks, in [0, 1].
@@ -136,6 +136,50 @@ impl Args {
     }
 }
 
+/// The configuration file, if any, over the defaults, with what it says
+/// beyond one run. A list of necking fractions (a study, as in the reference
+/// parameter file) needs `--necking` to choose one.
+fn read_config(args: &Args) -> Result<(Config, config::FileExtras), CliError> {
+    let Some(path) = &args.config else {
+        return Ok((Config::default(), config::FileExtras::default()));
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+    let (cfg, extras) = config::parse_toml(&text, path).map_err(CliError::usage)?;
+    if let (Some(list), None) = (&extras.necking_choices, args.necking) {
+        let list: Vec<String> = list.iter().map(|v| v.to_string()).collect();
+        return Err(CliError::usage(format!(
+            "{}: restructuring.necking lists the fractions of a study ({}): choose one with --necking",
+            path.display(),
+            list.join(", ")
+        )));
+    }
+    Ok((cfg, extras))
+}
+
+/// Say what the configuration file holds beyond this run: other scenes'
+/// parameters, and the study's ensemble size (the reference parameter file
+/// has both).
+fn note_file_extras(args: &Args) -> Result<(), CliError> {
+    let (Some(path), (_, x)) = (&args.config, read_config(args)?) else {
+        return Ok(());
+    };
+    if !x.other_scenes.is_empty() {
+        eprintln!(
+            "restructure: {}: not used by this scene (other scenes' parameters): {}",
+            path.display(),
+            x.other_scenes.join(", ")
+        );
+    }
+    if let (Some(k), None) = (x.ensemble, &args.seeds) {
+        eprintln!(
+            "restructure: {}: restructuring.ensemble = {k} aggregates; this is one run (an ensemble: --seeds 1-{k})",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 /// Defaults, then the configuration file, then the flags; validated.
 fn resolve(args: &Args) -> Result<Config, CliError> {
     resolve_with_seed(args, args.seed)
@@ -143,14 +187,7 @@ fn resolve(args: &Args) -> Result<Config, CliError> {
 
 /// [`resolve`] with `seed` in place of `--seed`.
 fn resolve_with_seed(args: &Args, seed: Option<u64>) -> Result<Config, CliError> {
-    let mut cfg = match &args.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
-            config::parse_toml(&text, path).map_err(CliError::usage)?
-        }
-        None => Config::default(),
-    };
+    let (mut cfg, _) = read_config(args)?;
     cfg.apply(&Overrides {
         seed,
         ..args.overrides()
@@ -269,6 +306,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         return run::resume(ck, dir, &opts);
     }
+    note_file_extras(&args)?;
     if let Some(spec) = &args.seeds {
         let seeds = ensemble::parse_seeds(spec).map_err(CliError::usage)?;
         let members = seeds

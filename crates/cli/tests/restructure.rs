@@ -978,3 +978,57 @@ fn ctrl_c_pauses_an_ensemble_and_resume_starts_the_members_not_started() {
     assert!(first > 20, "seed 1 resumed from its pause: {first} steps");
     assert_eq!(summary(&out.join("seed-3"))["steps"].as_u64().unwrap(), 20);
 }
+
+/// The reference parameter file (a verbatim copy of
+/// `../shared/reference/parameters.toml`) is a valid `--config`: its values
+/// are the defaults, its study-level necking list asks for `--necking`, and
+/// the values of other scenes and the ensemble size are named in a note.
+#[test]
+fn the_reference_parameter_file_is_a_valid_config() {
+    let tmp = tempfile::tempdir().unwrap();
+    let reference =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference_parameters.toml");
+    let cfg = reference.to_str().unwrap();
+    let o = soot(&["--config", cfg, "--quiet"], tmp.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("(0, 0.7, 1): choose one with --necking"),
+        "{}",
+        stderr(&o)
+    );
+    let printed = |args: &[&str]| {
+        let o = soot(args, tmp.path());
+        ok(&o);
+        (String::from_utf8_lossy(&o.stdout).into_owned(), stderr(&o))
+    };
+    let (defaults, _) = printed(&["--necking", "0.7", "--print-config"]);
+    let (from_file, note) = printed(&["--config", cfg, "--necking", "0.7", "--print-config"]);
+    assert_eq!(from_file, defaults, "the reference values are the defaults");
+    for key in [
+        "[deposition]",
+        "[indentation]",
+        "neighbor_list.r_verlet_deposition",
+        "vdw.hamaker_substrate",
+        "vdw.hamaker_tip",
+        "--seeds 1-50",
+    ] {
+        assert!(note.contains(key), "{key:?} not in {note}");
+    }
+    // Its study-level aggregate keys reach [aggregate]; a disagreeing twin is named.
+    let path = tmp.path().join("study.toml");
+    std::fs::write(
+        &path,
+        "[restructuring]\naggregate_n = 40\nfractal_dimension = 2.0\n",
+    )
+    .unwrap();
+    let (text, _) = printed(&["--config", path.to_str().unwrap(), "--print-config"]);
+    assert!(text.contains("n = 40\ndf = 2.0\n"), "{text}");
+    std::fs::write(
+        &path,
+        "[restructuring]\naggregate_n = 40\n[aggregate]\nn = 41\n",
+    )
+    .unwrap();
+    let o = soot(&["--config", path.to_str().unwrap(), "--quiet"], tmp.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("aggregate.n = 41"), "{}", stderr(&o));
+}

@@ -1,7 +1,9 @@
 //! The resolved configuration of a restructuring run: defaults (the paper's
 //! values, `../shared/reference/parameters.toml`), overlaid by a TOML file,
 //! overlaid by flags. Serde structs with `deny_unknown_fields`, so a typo in a
-//! key is an error naming the key. No clap type appears here.
+//! key is an error naming the key. The reference parameter file is read as it
+//! is: its study-level and other-scene items are taken out first
+//! ([`FileExtras`]). No clap type appears here.
 
 use contact_models::{BondParams, CapillaryParams, FrictionParams, VdwParams};
 use dem_core::Inertia;
@@ -361,15 +363,125 @@ pub struct Overrides {
     pub until_steady: bool,
 }
 
+/// What a configuration file said beyond one run's configuration: the
+/// study-level and other-scene values of the reference parameter file
+/// (`../shared/reference/parameters.toml`), which can be passed as it is.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FileExtras {
+    /// Keys of other scenes (deposition, indentation), not used here.
+    pub other_scenes: Vec<String>,
+    /// `restructuring.necking` given as a list, the study's fractions: a run
+    /// needs `--necking` to choose one.
+    pub necking_choices: Option<Vec<f64>>,
+    /// `restructuring.ensemble`: aggregates per necking fraction in the study.
+    pub ensemble: Option<u64>,
+}
+
+impl FileExtras {
+    fn is_empty(&self) -> bool {
+        self.other_scenes.is_empty() && self.necking_choices.is_none() && self.ensemble.is_none()
+    }
+}
+
+/// Move the reference parameter file's items that are not part of one run's
+/// configuration out of `t`, and its study-level aggregate keys
+/// (`restructuring.aggregate_n`, `fractal_dimension`, `fractal_prefactor`)
+/// to `[aggregate]`. Returns the extras and whether `t` changed.
+fn take_reference_items(t: &mut toml::Table) -> Result<(FileExtras, bool), String> {
+    let mut x = FileExtras::default();
+    for section in ["deposition", "indentation"] {
+        if t.remove(section).is_some() {
+            x.other_scenes.push(format!("[{section}]"));
+        }
+    }
+    for (section, key) in [
+        ("neighbor_list", "r_verlet_deposition"),
+        ("vdw", "hamaker_substrate"),
+        ("vdw", "hamaker_tip"),
+    ] {
+        if let Some(toml::Value::Table(s)) = t.get_mut(section) {
+            if s.remove(key).is_some() {
+                x.other_scenes.push(format!("{section}.{key}"));
+            }
+        }
+    }
+    let Some(toml::Value::Table(r)) = t.get_mut("restructuring") else {
+        let changed = !x.is_empty();
+        return Ok((x, changed));
+    };
+    if let Some(toml::Value::Array(list)) = r.get("necking") {
+        let values: Option<Vec<f64>> = list
+            .iter()
+            .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+            .collect();
+        match values {
+            Some(v) if !v.is_empty() => x.necking_choices = Some(v),
+            _ => return Err("restructuring.necking: must be a number or a list of numbers".into()),
+        }
+        r.remove("necking");
+    }
+    if let Some(v) = r.remove("ensemble") {
+        match v.as_integer() {
+            Some(k) if k >= 1 => x.ensemble = Some(k as u64),
+            _ => {
+                return Err(format!(
+                    "restructuring.ensemble = {v}: must be a whole number >= 1"
+                ))
+            }
+        }
+    }
+    let moved: Vec<(&str, toml::Value)> = [
+        ("aggregate_n", "n"),
+        ("fractal_dimension", "df"),
+        ("fractal_prefactor", "kf"),
+    ]
+    .into_iter()
+    .filter_map(|(from, to)| r.remove(from).map(|v| (to, v)))
+    .collect();
+    let changed = !x.is_empty() || !moved.is_empty();
+    if !moved.is_empty() {
+        let a = t
+            .entry("aggregate")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(a) = a else {
+            return Err("aggregate: must be a table".into());
+        };
+        for (to, v) in moved {
+            match a.get(to) {
+                Some(old) if *old != v => {
+                    return Err(format!(
+                        "aggregate.{to} = {old} and its study-level twin in [restructuring] = {v} disagree"
+                    ))
+                }
+                _ => {
+                    a.insert(to.into(), v);
+                }
+            }
+        }
+    }
+    Ok((x, changed))
+}
+
 /// Parse a TOML configuration; errors name the file, the line and the key.
-pub fn parse_toml(text: &str, path: &Path) -> Result<Config, String> {
-    let mut cfg: Config = toml::from_str(text).map_err(|e| {
+/// The reference parameter file is read as it is (see [`FileExtras`]).
+pub fn parse_toml(text: &str, path: &Path) -> Result<(Config, FileExtras), String> {
+    let bad = |e: &dyn std::fmt::Display| {
         format!(
             "{}: invalid configuration: {}",
             path.display(),
             e.to_string().trim_end()
         )
-    })?;
+    };
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| bad(&e))?;
+    let (extras, changed) = take_reference_items(&mut table).map_err(|e| bad(&e))?;
+    // Without reference items, parse the text itself, whose errors carry lines and columns.
+    let mut cfg: Config = if changed {
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| bad(&e.to_string().replace('\n', " ")))?
+    } else {
+        toml::from_str(text).map_err(|e| bad(&e))?
+    };
     // A relative aggregate path in a file is relative to that file.
     if let Some(f) = &cfg.aggregate.file {
         if f.is_relative() {
@@ -380,7 +492,7 @@ pub fn parse_toml(text: &str, path: &Path) -> Result<Config, String> {
             }
         }
     }
-    Ok(cfg)
+    Ok((cfg, extras))
 }
 
 impl Config {
@@ -616,7 +728,7 @@ mod tests {
         let text = "[bond]\nk_n = 1.0e5\ngamma_n = 1.25e-7\nd_crit = 1e-9\n[friction]\nk_n = 10000\nmu_t = 1.0\n\
                     [vdw]\nhamaker_particle = 1.0e-19\nh0 = 1.0e-9\n[capillary]\npsi = 1.0e-9\nd_cutoff = 56e-9\n\
                     [neighbor_list]\nupdate_period = 20\nr_verlet_restructuring = 70e-9\n";
-        let c = parse_toml(text, Path::new("p.toml")).unwrap();
+        let (c, _) = parse_toml(text, Path::new("p.toml")).unwrap();
         assert_eq!(c.friction.k_n, 1e4);
         assert_eq!(c.neighbor_list.verlet_radius, 70e-9);
     }
@@ -644,8 +756,32 @@ mod tests {
     }
 
     #[test]
+    fn reference_file_study_values_are_checked() {
+        let p = Path::new("r.toml");
+        let (c, x) = parse_toml("[restructuring]\nnecking = [0, 0.7]\nensemble = 5\n", p).unwrap();
+        assert_eq!(x.necking_choices, Some(vec![0.0, 0.7]));
+        assert_eq!(x.ensemble, Some(5));
+        assert_eq!(c, Config::default());
+        for (text, needle) in [
+            (
+                "[restructuring]\nnecking = [0.5, \"x\"]\n",
+                "restructuring.necking",
+            ),
+            ("[restructuring]\nnecking = []\n", "restructuring.necking"),
+            ("[restructuring]\nensemble = 0\n", "restructuring.ensemble"),
+            ("[restructuring]\nensemble = 2\ndtt = 1.0\n", "dtt"),
+        ] {
+            let e = parse_toml(text, p).unwrap_err();
+            assert!(
+                e.contains(needle) && e.contains("r.toml") && !e.contains('\n'),
+                "{text:?}: {e}"
+            );
+        }
+    }
+
+    #[test]
     fn relative_aggregate_path_is_relative_to_the_config_file() {
-        let c = parse_toml(
+        let (c, _) = parse_toml(
             "[aggregate]\nfile = \"a.csv\"\n",
             Path::new("/some/dir/run.toml"),
         )
