@@ -34,7 +34,9 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// TOML configuration (sections [restructuring], [aggregate], [particle],
     /// [neighbor_list], [friction], [bond], [vdw], [capillary], [analysis],
-    /// [guard], [steady], [output]; see --print-config). Unknown keys are errors; the reference parameters.toml is read as it is (its other scenes' values are named and not used).
+    /// [guard], [steady], [output]; see --print-config). Unknown keys are
+    /// errors; the reference parameters.toml is read as it is (its other
+    /// scenes' values are named and not used).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Fraction of touching pairs joined by necks, in [0, 1].
