@@ -162,9 +162,9 @@ fn read_config(args: &Args) -> Result<(Config, config::FileExtras), CliError> {
 /// Say what the configuration file holds beyond this run: other scenes'
 /// parameters, and the study's ensemble size (the reference parameter file
 /// has both).
-fn note_file_extras(args: &Args) -> Result<(), CliError> {
-    let (Some(path), (_, x)) = (&args.config, read_config(args)?) else {
-        return Ok(());
+fn note_file_extras(args: &Args, x: &config::FileExtras) {
+    let Some(path) = &args.config else {
+        return;
     };
     if !x.other_scenes.is_empty() {
         eprintln!(
@@ -179,17 +179,12 @@ fn note_file_extras(args: &Args) -> Result<(), CliError> {
             path.display()
         );
     }
-    Ok(())
 }
 
-/// Defaults, then the configuration file, then the flags; validated.
-fn resolve(args: &Args) -> Result<Config, CliError> {
-    resolve_with_seed(args, args.seed)
-}
-
-/// [`resolve`] with `seed` in place of `--seed`.
-fn resolve_with_seed(args: &Args, seed: Option<u64>) -> Result<Config, CliError> {
-    let (mut cfg, _) = read_config(args)?;
+/// `base` (the defaults overlaid by the configuration file), then the flags,
+/// with `seed` in place of `--seed`; validated.
+fn resolve_with_seed(args: &Args, base: &Config, seed: Option<u64>) -> Result<Config, CliError> {
+    let mut cfg = base.clone();
     cfg.apply(&Overrides {
         seed,
         ..args.overrides()
@@ -308,12 +303,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         return run::resume(ck, dir, &opts);
     }
-    note_file_extras(&args)?;
+    let (base, extras) = read_config(&args)?;
+    note_file_extras(&args, &extras);
     if let Some(spec) = &args.seeds {
         let seeds = ensemble::parse_seeds(spec).map_err(CliError::usage)?;
         let members = seeds
             .iter()
-            .map(|&s| resolve_with_seed(&args, Some(s)).map(|c| (s, c)))
+            .map(|&s| resolve_with_seed(&args, &base, Some(s)).map(|c| (s, c)))
             .collect::<Result<Vec<_>, _>>()?;
         if args.print_config {
             print!("{}", members[0].1.to_toml());
@@ -330,7 +326,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         let out = out_dir(&args, &members[0].1, Some(&seeds))?;
         return ensemble::start(members, &out, jobs, &opts);
     }
-    let cfg = resolve(&args)?;
+    let cfg = resolve_with_seed(&args, &base, args.seed)?;
     if args.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
