@@ -269,7 +269,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "wrote {} ({} particle{}, Rg = {:.6e} m, df = {}, kf = {})",
             names.join(", "),
             agg.len(),
-            if agg.len() == 1 { "" } else { "s" },
+            crate::output::plural(agg.len()),
             agg.radius_of_gyration(),
             job.params.df,
             job.params.kf

@@ -1,4 +1,5 @@
-//! Shared CLI plumbing: the error type with its exit code, and atomic file output.
+//! Shared CLI plumbing: the error type with its exit code, atomic file output,
+//! and the plural ending of counted words in messages.
 
 use std::fmt;
 use std::io::Write;
@@ -71,4 +72,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
         let _ = std::fs::remove_file(&tmp);
         CliError::usage(format!("cannot write {}: {e}", path.display()))
     })
+}
+
+/// The ending of an English noun counted `n` times: "" for one, "s" otherwise.
+pub fn plural(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
 }
