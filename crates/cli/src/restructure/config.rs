@@ -377,17 +377,11 @@ pub struct FileExtras {
     pub ensemble: Option<u64>,
 }
 
-impl FileExtras {
-    fn is_empty(&self) -> bool {
-        self.other_scenes.is_empty() && self.necking_choices.is_none() && self.ensemble.is_none()
-    }
-}
-
 /// Move the reference parameter file's items that are not part of one run's
 /// configuration out of `t`, and its study-level aggregate keys
 /// (`restructuring.aggregate_n`, `fractal_dimension`, `fractal_prefactor`)
-/// to `[aggregate]`. Returns the extras and whether `t` changed.
-fn take_reference_items(t: &mut toml::Table) -> Result<(FileExtras, bool), String> {
+/// to `[aggregate]`.
+fn take_reference_items(t: &mut toml::Table) -> Result<FileExtras, String> {
     let mut x = FileExtras::default();
     for section in ["deposition", "indentation"] {
         if t.remove(section).is_some() {
@@ -406,8 +400,7 @@ fn take_reference_items(t: &mut toml::Table) -> Result<(FileExtras, bool), Strin
         }
     }
     let Some(toml::Value::Table(r)) = t.get_mut("restructuring") else {
-        let changed = !x.is_empty();
-        return Ok((x, changed));
+        return Ok(x);
     };
     if let Some(toml::Value::Array(list)) = r.get("necking") {
         let values: Option<Vec<f64>> = list
@@ -438,7 +431,6 @@ fn take_reference_items(t: &mut toml::Table) -> Result<(FileExtras, bool), Strin
     .into_iter()
     .filter_map(|(from, to)| r.remove(from).map(|v| (to, v)))
     .collect();
-    let changed = !x.is_empty() || !moved.is_empty();
     if !moved.is_empty() {
         let a = t
             .entry("aggregate")
@@ -459,7 +451,7 @@ fn take_reference_items(t: &mut toml::Table) -> Result<(FileExtras, bool), Strin
             }
         }
     }
-    Ok((x, changed))
+    Ok(x)
 }
 
 /// Parse a TOML configuration; errors name the file, the line and the key.
@@ -473,9 +465,10 @@ pub fn parse_toml(text: &str, path: &Path) -> Result<(Config, FileExtras), Strin
         )
     };
     let mut table: toml::Table = toml::from_str(text).map_err(|e| bad(&e))?;
-    let (extras, changed) = take_reference_items(&mut table).map_err(|e| bad(&e))?;
+    let original = table.clone();
+    let extras = take_reference_items(&mut table).map_err(|e| bad(&e))?;
     // Without reference items, parse the text itself, whose errors carry lines and columns.
-    let mut cfg: Config = if changed {
+    let mut cfg: Config = if table != original {
         toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| bad(&e.to_string().replace('\n', " ")))?
