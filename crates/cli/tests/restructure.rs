@@ -6,9 +6,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn soot(args: &[&str], cwd: &Path) -> Output {
+    soot_env(args, cwd, &[])
+}
+
+fn soot_env(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_soot"))
         .arg("restructure")
         .args(args)
+        .envs(env.iter().copied())
         .current_dir(cwd)
         .output()
         .expect("run soot")
@@ -52,10 +57,14 @@ fn summary(dir: &Path) -> serde_json::Value {
 const SMALL: &[&str] = &["--n", "30", "--quiet"];
 
 fn run_small(extra: &[&str], out: &Path) -> Output {
+    run_small_env(extra, out, &[])
+}
+
+fn run_small_env(extra: &[&str], out: &Path, env: &[(&str, &str)]) -> Output {
     let mut args: Vec<&str> = SMALL.to_vec();
     args.extend_from_slice(extra);
     args.extend_from_slice(&["--out", out.to_str().unwrap()]);
-    soot(&args, out.parent().unwrap())
+    soot_env(&args, out.parent().unwrap(), env)
 }
 
 #[test]
@@ -268,6 +277,8 @@ fn a_run_completed_after_a_pause_cannot_be_resumed_again() {
     );
 }
 
+/// Also whatever vector instructions the machine has: the second run uses
+/// the portable loops, the first the widest this CPU runs.
 #[test]
 fn same_inputs_give_the_same_bytes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -285,7 +296,10 @@ fn same_inputs_give_the_same_bytes() {
         "5000",
     ];
     ok(&run_small(&args, &a));
-    ok(&run_small(&args, &b));
+    ok(&run_small_env(&args, &b, &[("SOOT_SIMD", "portable")]));
+    assert_eq!(summary(&b)["simd"], "portable");
+    // The first run's tier is this process's: the widest, unless SOOT_SIMD lowers it.
+    assert_eq!(summary(&a)["simd"], dem_core::simd::tier().name());
     for f in [
         "final.csv",
         "timeseries.csv",

@@ -123,6 +123,21 @@ impl ElasticBond {
         }
         power[..c.m].iter().sum()
     }
+
+    /// Every bond of `b`, chunk by chunk; returns the dashpot power, W. Its
+    /// own function so that [`dem_core::vectorized!`] inlines it with its
+    /// inputs as values.
+    #[inline(always)]
+    fn run(
+        &self,
+        b: &PairBatch,
+        p: &Particles,
+        hist: &mut HistoryMut<'_>,
+        out: &mut ForceAccum,
+        dt: f64,
+    ) -> f64 {
+        run_chunks!(b.pairs.iter(), p, hist, out, |c| (self.springs(c, dt), 0.0)).0
+    }
 }
 
 /// History values per bond.
@@ -153,10 +168,7 @@ impl PairModel for ElasticBond {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let (power, _) = run_chunks!(b.pairs.iter(), p, &mut hist, out, |c| (
-            self.springs(c, dt),
-            0.0
-        ));
+        let power = dem_core::vectorized!(self.run(b, p, &mut hist, out, dt));
         out.power += power;
     }
 

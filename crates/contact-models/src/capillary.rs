@@ -92,11 +92,8 @@ impl PairModel for Capillary {
         _dt: f64,
     ) {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        // Over the distance column, branch-free: the loop vectorises.
-        for (&d, fr) in b.cols.dist.iter().zip(out.radial.iter_mut()) {
-            let f = capillary_force(psi, kappa, dc, d);
-            *fr += if d < range { f } else { 0.0 };
-        }
+        let (dist, radial) = (&b.cols.dist[..], &mut out.radial[..]);
+        dem_core::vectorized!(add_forces(psi, kappa, dc, range, dist, radial))
     }
 
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, _hist: HistoryRef<'_>) -> f64 {
@@ -106,5 +103,17 @@ impl PairModel for Capillary {
             .iter()
             .map(|&d| capillary_potential(psi, kappa, dc, range, d))
             .sum()
+    }
+}
+
+/// Add the force of Eq. 23 at each distance below `range` to `radial`.
+/// Branch-free over the distance column: the loop vectorises. Its inputs are
+/// arguments so that, inlined into [`dem_core::vectorized!`]'s closures,
+/// they are values rather than captured references.
+#[inline(always)]
+fn add_forces(psi: f64, kappa: f64, dc: f64, range: f64, dist: &[f64], radial: &mut [f64]) {
+    for (&d, fr) in dist.iter().zip(radial.iter_mut()) {
+        let f = capillary_force(psi, kappa, dc, d);
+        *fr += if d < range { f } else { 0.0 };
     }
 }

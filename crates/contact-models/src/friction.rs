@@ -247,6 +247,22 @@ impl LudingFriction {
         }
         (power[..ch.m].iter().sum(), loss[..ch.m].iter().sum())
     }
+
+    /// Every contact of `b`, chunk by chunk; returns the dashpot power (W)
+    /// and the slip loss (J). Its own function so that
+    /// [`dem_core::vectorized!`] inlines it with its inputs as values.
+    #[inline(always)]
+    fn run(
+        &self,
+        b: &PairBatch,
+        p: &Particles,
+        hist: &mut HistoryMut<'_>,
+        out: &mut ForceAccum,
+        dt: f64,
+    ) -> (f64, f64) {
+        let contacts = b.pairs.iter().filter(|g| is_contact(g));
+        run_chunks!(contacts, p, hist, out, |c| self.springs(c, dt))
+    }
 }
 
 impl PairModel for LudingFriction {
@@ -279,8 +295,7 @@ impl PairModel for LudingFriction {
         out: &mut ForceAccum,
         dt: f64,
     ) {
-        let contacts = b.pairs.iter().filter(|g| is_contact(g));
-        let (power, slip_loss) = run_chunks!(contacts, p, &mut hist, out, |c| self.springs(c, dt));
+        let (power, slip_loss) = dem_core::vectorized!(self.run(b, p, &mut hist, out, dt));
         out.power += power;
         out.dissipated += slip_loss;
     }

@@ -184,7 +184,7 @@ impl Default for Chunk {
 impl Chunk {
     /// Append pair `g` with its kinematics (Eqs. 4-11) and its springs from
     /// record `g.slot` of `hist`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn push(&mut self, g: &PairGeom, p: &ParticleView<'_>, hist: &HistoryMut<'_>) {
         let l = self.m;
         let (i, j) = (g.i as usize, g.j as usize);
@@ -258,7 +258,7 @@ impl Chunk {
     /// Write the springs back to `hist` and apply the forces of every lane
     /// in use: `n f_n + f_t` on i (`f_t` at the contact point), the
     /// opposite on j, with torques that conserve angular momentum.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn scatter(&self, hist: &mut HistoryMut<'_>, out: &mut ForceAccum) {
         // Slices, not the vectors: stores through them cannot move the
         // vectors' own pointers, so those stay in registers.

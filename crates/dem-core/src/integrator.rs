@@ -41,8 +41,9 @@ pub trait Integrator: Send + Sync {
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError>;
 }
 
-/// Kick: v += f/m h, w += tau/I h.
-#[inline]
+/// Kick: v += f/m h, w += tau/I h. Always inlined: inside
+/// [`crate::vectorized!`] it must be compiled for each tier.
+#[inline(always)]
 fn kick(p: &mut Particles, h: f64) {
     for i in 0..p.len() {
         p.vel[i] += p.force[i] * (p.inv_mass[i] * h);
@@ -50,8 +51,8 @@ fn kick(p: &mut Particles, h: f64) {
     }
 }
 
-/// Drift: x += v dt, orientation advanced by w dt.
-#[inline]
+/// Drift: x += v dt, orientation advanced by w dt (always inlined, as `kick`).
+#[inline(always)]
 fn drift(p: &mut Particles, dt: f64) {
     for (x, v) in p.pos.iter_mut().zip(&p.vel) {
         *x += v * dt;
@@ -88,11 +89,13 @@ impl Integrator for VelocityVerlet {
     }
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
         scene.ensure_forces(p);
-        kick(p, 0.5 * dt);
-        drift(p, dt);
-        p.predict_damping_velocities(0.5 * dt);
+        crate::vectorized!({
+            kick(p, 0.5 * dt);
+            drift(p, dt);
+            p.predict_damping_velocities(0.5 * dt);
+        });
         scene.compute_forces(p, dt, Quadrature::Trapezoid);
-        kick(p, 0.5 * dt);
+        crate::vectorized!(kick(p, 0.5 * dt));
         scene.state.step += 1;
         scene.state.time += dt;
         Ok(())

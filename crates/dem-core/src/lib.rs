@@ -17,6 +17,7 @@ pub mod model;
 pub mod neighbor;
 pub mod particles;
 pub mod scene;
+pub mod simd;
 pub mod stability;
 
 pub use batch::{PairBatch, PairGeom};

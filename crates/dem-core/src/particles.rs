@@ -200,6 +200,7 @@ impl Particles {
 
     /// Set the dashpot velocities to the current velocities plus `h` times
     /// the current accelerations (h = 0: the velocities themselves).
+    #[inline(always)]
     pub fn predict_damping_velocities(&mut self, h: f64) {
         let n = self.len();
         self.vel_damp.resize(n, Vec3::zeros());
@@ -212,6 +213,7 @@ impl Particles {
 
     /// Advance orientations by the angular velocities over `dt`
     /// (first-order quaternion update, renormalised; output only).
+    #[inline(always)]
     pub(crate) fn rotate_orientations(&mut self, dt: f64) {
         for (q, w) in self.orient.iter_mut().zip(&self.omega) {
             let qw = Quaternion::new(0.0, w.x, w.y, w.z) * q.quaternion();

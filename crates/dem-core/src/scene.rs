@@ -418,25 +418,9 @@ impl Scene {
         let (ij, r_i, r_j) = (&c.ij[..], &c.r_i[..len], &c.r_j[..len]);
         let (nx, ny, nz) = (&mut c.nx[..len], &mut c.ny[..len], &mut c.nz[..len]);
         let (dist, gap) = (&mut c.dist[..len], &mut c.gap[..len]);
-        // Gather the separations (scalar: indexed loads), then normalise in
-        // a loop the compiler vectorises (packed sqrt and division).
-        for k in 0..len {
-            let [i, j] = ij[k];
-            let d = pos[j as usize] - pos[i as usize];
-            nx[k] = d.x;
-            ny[k] = d.y;
-            nz[k] = d.z;
-            dist[k] = d.x * d.x + d.y * d.y + d.z * d.z;
-        }
-        for k in 0..len {
-            let r = dist[k].sqrt();
-            let inv = 1.0 / r;
-            nx[k] *= inv;
-            ny[k] *= inv;
-            nz[k] *= inv;
-            dist[k] = r;
-            gap[k] = r - r_i[k] - r_j[k];
-        }
+        crate::vectorized!(pair_geometry(pos, ij, r_i, r_j, [nx, ny, nz], dist, gap));
+        let (ij, nx, ny, nz) = (&c.ij[..], &c.nx[..len], &c.ny[..len], &c.nz[..len]);
+        let (dist, gap) = (&c.dist[..len], &c.gap[..len]);
         // Records for the touching pairs; history created on contact, and
         // cleared (its spring energy dissipated) when the contact is lost.
         let recs = &mut self.nb_batch.pairs;
@@ -629,5 +613,43 @@ impl Scene {
             }
         }
         Ok(())
+    }
+}
+
+/// Normal, distance and gap of every listed pair `ij` into the columns `n`,
+/// `dist` and `gap`. The separations are gathered (indexed loads), then
+/// normalised in a loop that vectorises (packed square roots and divisions).
+/// The columns are separate arguments so that the compiler knows they do
+/// not overlap.
+#[inline(always)]
+fn pair_geometry(
+    pos: &[crate::Vec3],
+    ij: &[[u32; 2]],
+    r_i: &[f64],
+    r_j: &[f64],
+    n: [&mut [f64]; 3],
+    dist: &mut [f64],
+    gap: &mut [f64],
+) {
+    let len = ij.len();
+    let [nx, ny, nz] = n;
+    let (nx, ny, nz) = (&mut nx[..len], &mut ny[..len], &mut nz[..len]);
+    let (r_i, r_j, dist, gap) = (&r_i[..len], &r_j[..len], &mut dist[..len], &mut gap[..len]);
+    for k in 0..len {
+        let [i, j] = ij[k];
+        let d = pos[j as usize] - pos[i as usize];
+        nx[k] = d.x;
+        ny[k] = d.y;
+        nz[k] = d.z;
+        dist[k] = d.x * d.x + d.y * d.y + d.z * d.z;
+    }
+    for k in 0..len {
+        let r = dist[k].sqrt();
+        let inv = 1.0 / r;
+        nx[k] *= inv;
+        ny[k] *= inv;
+        nz[k] *= inv;
+        dist[k] = r;
+        gap[k] = r - r_i[k] - r_j[k];
     }
 }

@@ -602,6 +602,7 @@ impl Sim {
             "steps_this_invocation": steps_now,
             "wall_seconds": wall_total,
             "steps_per_second": if wall_now > 0.0 { steps_now as f64 / wall_now } else { 0.0 },
+            "simd": dem_core::simd::tier().name(),
             "particles": self.p.len(),
             "necks": self.prog.necks,
             "neck_candidates": self.prog.neck_candidates,
