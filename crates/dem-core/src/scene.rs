@@ -519,16 +519,26 @@ impl Scene {
                 };
             self.state.last_power[k] = p1;
         }
-        // One scatter of the summed central forces.
+        // One scatter of the summed central forces. The list is sorted by i:
+        // i's share of a run of pairs is summed in registers, so that its
+        // updates do not wait on each other through memory.
         let c = &self.nb_batch.cols;
         let len = c.ij.len();
         let (radial, force) = (&self.accum.radial[..len], &mut self.accum.force[..]);
         let (nx, ny, nz) = (&c.nx[..len], &c.ny[..len], &c.nz[..len]);
-        for (k, &[i, j]) in c.ij.iter().enumerate() {
-            let fr = radial[k];
-            let f = crate::Vec3::new(nx[k] * fr, ny[k] * fr, nz[k] * fr);
-            force[i as usize] += f;
-            force[j as usize] -= f;
+        let ij = &c.ij[..len];
+        let mut k = 0;
+        while k < len {
+            let i = ij[k][0];
+            let mut acc = crate::Vec3::zeros();
+            while k < len && ij[k][0] == i {
+                let fr = radial[k];
+                let f = crate::Vec3::new(nx[k] * fr, ny[k] * fr, nz[k] * fr);
+                acc += f;
+                force[ij[k][1] as usize] -= f;
+                k += 1;
+            }
+            force[i as usize] += acc;
         }
         std::mem::swap(&mut p.force, &mut self.accum.force);
         std::mem::swap(&mut p.torque, &mut self.accum.torque);
