@@ -315,7 +315,12 @@ fn same_inputs_give_the_same_bytes() {
         );
     }
     let vtp = std::fs::read_to_string(a.join("vtk/step_0000000000.vtp")).unwrap();
-    for name in ["Name=\"radius\"", "Name=\"velocity\"", "Name=\"bonded\""] {
+    for name in [
+        "Name=\"radius\"",
+        "Name=\"velocity\"",
+        "Name=\"rotation\"",
+        "Name=\"bonded\"",
+    ] {
         assert!(vtp.contains(name), "{name}");
     }
     let pvd = std::fs::read_to_string(a.join("restructure.pvd")).unwrap();

@@ -223,3 +223,35 @@ impl Particles {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The update q <- (q + dt/2 (0, w) q) / |...| turns a freely spinning
+    /// sphere by exactly 2 atan(|w| dt / 2) per step about w: the rotation
+    /// vector the VTK snapshots write.
+    #[test]
+    fn orientation_follows_a_steady_spin() {
+        let mut p =
+            Particles::new(vec![Vec3::zeros()], vec![14e-9], 1700.0, Inertia::Solid).unwrap();
+        let w = Vec3::new(3e8, -4e8, 12e8); // |w| = 1.3e9 rad/s
+        let dt = 1e-3 / w.norm(); // |w| dt = 1e-3
+        p.omega[0] = w;
+        let steps = 1000;
+        for _ in 0..steps {
+            p.rotate_orientations(dt);
+        }
+        let rv = p.orient[0].scaled_axis();
+        let exact_update = w.normalize() * (steps as f64 * 2.0 * (0.5e-3f64).atan());
+        // 1,000 products and normalisations: a few ulps each.
+        assert!(
+            (rv - exact_update).norm() < 1e-12,
+            "{rv:?} vs {exact_update:?}"
+        );
+        // Against the exact spin w t: first order, (|w| dt)^2 / 12 relative.
+        let exact = w * (steps as f64 * dt);
+        let rel = (rv - exact).norm() / exact.norm();
+        assert!(rel < 1e-7 && rel > 5e-8, "relative error {rel:e}");
+    }
+}

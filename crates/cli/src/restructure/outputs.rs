@@ -3,7 +3,7 @@
 //! data to bytes (the caller writes them atomically), so the same state
 //! always gives the same bytes.
 
-use dem_core::Vec3;
+use dem_core::{Particles, Vec3};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 
@@ -74,16 +74,14 @@ pub fn timeseries_csv(rows: &[Row]) -> String {
 }
 
 /// A VTK XML PolyData snapshot (`.vtp`, ASCII): one vertex per sphere with
-/// point arrays `radius`, `velocity`, `angular_velocity` and `bonded`
-/// (1 when the particle has at least one neck), and one line cell per bond.
+/// point arrays `radius`, `velocity`, `angular_velocity`, `rotation` (each
+/// sphere's rotation since the start as a rotation vector, axis times angle in
+/// rad: its magnitude shows which spheres rolled or spun) and `bonded` (1 when
+/// the particle has at least one neck), and one line cell per bond.
 /// ParaView: Glyph filter, sphere, scale by `radius`.
-pub fn vtp(
-    pos: &[Vec3],
-    radii: &[f64],
-    vel: &[Vec3],
-    omega: &[Vec3],
-    bonds: &[[u32; 2]],
-) -> String {
+pub fn vtp(p: &Particles, bonds: &[[u32; 2]]) -> String {
+    let (pos, radii) = (&p.pos[..], &p.radius[..]);
+    let rotation: Vec<Vec3> = p.orient.iter().map(|q| q.scaled_axis()).collect();
     let n = pos.len();
     let mut bonded = vec![0u8; n];
     for &[i, j] in bonds {
@@ -103,7 +101,11 @@ pub fn vtp(
         let _ = writeln!(s, "{r:e}");
     }
     s.push_str("</DataArray>\n");
-    for (name, v) in [("velocity", vel), ("angular_velocity", omega)] {
+    for (name, v) in [
+        ("velocity", &p.vel[..]),
+        ("angular_velocity", &p.omega[..]),
+        ("rotation", &rotation[..]),
+    ] {
         let _ = writeln!(s, "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">");
         for x in v {
             let _ = writeln!(s, "{:e} {:e} {:e}", x.x, x.y, x.z);
@@ -405,9 +407,27 @@ mod tests {
             Vec3::new(2.0, 0.0, 0.0),
             Vec3::new(4.0, 0.0, 0.0),
         ];
-        let z = vec![Vec3::zeros(); 3];
-        let s = vtp(&pos, &[1.0; 3], &z, &z, &[[0, 1]]);
+        let mut p = Particles::new(pos, vec![1.0; 3], 1700.0, dem_core::Inertia::Solid).unwrap();
+        // Sphere 2 turned by 0.5 rad about z.
+        p.orient[2] = nalgebra::UnitQuaternion::from_scaled_axis(Vec3::new(0.0, 0.0, 0.5));
+        let s = vtp(&p, &[[0, 1]]);
         assert!(s.contains("NumberOfPoints=\"3\""));
+        let rot = s
+            .split("Name=\"rotation\" NumberOfComponents=\"3\" format=\"ascii\">\n")
+            .nth(1)
+            .unwrap();
+        let rows: Vec<Vec<f64>> = rot
+            .lines()
+            .take(3)
+            .map(|l| l.split(' ').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows[0], [0.0; 3]);
+        // The rotation vector round-trips to 1e-15 rad (quaternion round-off).
+        assert!(
+            (rows[2][2] - 0.5).abs() < 1e-15 && rows[2][0] == 0.0,
+            "{:?}",
+            rows[2]
+        );
         assert!(s.contains("NumberOfLines=\"1\""));
         assert!(s.contains("Name=\"bonded\" format=\"ascii\">\n1\n1\n0\n"));
         let p = pvd(&[Snapshot {

@@ -371,13 +371,7 @@ impl Sim {
             CliError::runtime(format!("cannot create {}/vtk: {e}", self.out.display()))
         })?;
         let file = format!("vtk/step_{step:010}.vtp");
-        let text = outputs::vtp(
-            &self.p.pos,
-            &self.p.radius,
-            &self.p.vel,
-            &self.p.omega,
-            &self.scene.state.bonds.pairs,
-        );
+        let text = outputs::vtp(&self.p, &self.scene.state.bonds.pairs);
         write_atomic(&self.out.join(&file), text.as_bytes())
             .map_err(|e| CliError::runtime(e.to_string()))?;
         self.prog.snapshots.push(Snapshot {
@@ -561,13 +555,7 @@ impl Sim {
             let csv = analysis::io::write_csv(&self.last_good.pos, &self.last_good.radius);
             self.write("last_good.csv", csv.as_bytes())?;
             let bonds = self.scene.state.bonds.pairs.clone();
-            let vtp = outputs::vtp(
-                &self.last_good.pos,
-                &self.last_good.radius,
-                &self.last_good.vel,
-                &self.last_good.omega,
-                &bonds,
-            );
+            let vtp = outputs::vtp(&self.last_good, &bonds);
             self.write("last_good.vtp", vtp.as_bytes())?;
         } else {
             let csv = analysis::io::write_csv(&self.p.pos, &self.p.radius);
