@@ -2,12 +2,14 @@
 //! N = 150 with the restructuring set (bond + friction + van der Waals +
 //! capillary, Verlet radius 70 nm) and with bond + friction + van der Waals
 //! (Verlet radius 42 nm), the compacted end state of a 0 %-neck restructuring
-//! run, and N = 1,500 and 15,000 as tiled copies.
+//! run, and N = 1,500 and 15,000 as tiled copies; then the first and the
+//! compacted scene under each SIMD tier the CPU runs (group `tier`).
 //!
 //! Run: `cargo bench --bench step`. Results in docs/PERFORMANCE.md.
 
 use common::{build, compacted, tiled, Set};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use dem_core::simd::{self, Tier};
 use dem_core::{Integrator, VelocityVerlet};
 
 mod common;
@@ -48,5 +50,33 @@ fn bench_steps(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_steps);
+/// Two of the scenes above under every SIMD tier this CPU runs
+/// (`dem_core::simd`; the group above uses the widest, or `SOOT_SIMD`'s).
+fn bench_tiers(c: &mut Criterion) {
+    let before = simd::tier();
+    let mut g = c.benchmark_group("tier");
+    for t in Tier::ALL.into_iter().filter(|t| t.supported()) {
+        simd::set_tier(t).expect("supported");
+        for (name, compacted_scene) in [
+            ("n150_restructuring_set", false),
+            ("n150_compacted_no_necks", true),
+        ] {
+            let (mut p, mut sc) = if compacted_scene {
+                let (pos, rad) = compacted();
+                build(pos, rad, Set::Restructuring, 0.0)
+            } else {
+                let (pos, rad) = tiled(1);
+                build(pos, rad, Set::Restructuring, 0.7)
+            };
+            let mut vv = VelocityVerlet;
+            g.bench_function(format!("{name}/{}", t.name()), |b| {
+                b.iter(|| vv.step(&mut p, &mut sc, 5e-15).unwrap())
+            });
+        }
+    }
+    g.finish();
+    simd::set_tier(before).expect("it was in use");
+}
+
+criterion_group!(benches, bench_steps, bench_tiers);
 criterion_main!(benches);
