@@ -554,8 +554,7 @@ impl Sim {
         if guard {
             let csv = analysis::io::write_csv(&self.last_good.pos, &self.last_good.radius);
             self.write("last_good.csv", csv.as_bytes())?;
-            let bonds = self.scene.state.bonds.pairs.clone();
-            let vtp = outputs::vtp(&self.last_good, &bonds);
+            let vtp = outputs::vtp(&self.last_good, &self.scene.state.bonds.pairs);
             self.write("last_good.vtp", vtp.as_bytes())?;
         } else {
             let csv = analysis::io::write_csv(&self.p.pos, &self.p.radius);
