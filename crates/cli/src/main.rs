@@ -33,6 +33,25 @@ enum Command {
     Analyze(analyze::Args),
 }
 
+/// Say when `SOOT_SIMD` names no tier, or one this CPU cannot run: the
+/// run then uses another, which the user should know.
+fn simd_note() {
+    use dem_core::simd::{requested, tier, Tier};
+    let names = Tier::ALL.map(Tier::name).join(", ");
+    match requested() {
+        Some(Err(v)) => eprintln!(
+            "note: SOOT_SIMD={v:?} names no vector tier ({names}); using {}",
+            tier().name()
+        ),
+        Some(Ok(t)) if !t.supported() => eprintln!(
+            "note: SOOT_SIMD={} is more than this CPU runs; using {}",
+            t.name(),
+            tier().name()
+        ),
+        _ => {}
+    }
+}
+
 fn main() -> ExitCode {
     // Negative numbers are values, not flags: `--dt -1` then reaches the
     // parameter checks and gets their message ("must be > 0").
@@ -58,9 +77,12 @@ fn main() -> ExitCode {
         Command::Deposit | Command::Indent => Err(output::CliError::usage(
             "this scene is not implemented yet; available: generate, restructure, analyze",
         )),
-        Command::Restructure(a) => interrupt::install()
-            .map_err(output::CliError::runtime)
-            .and_then(|()| restructure::run(*a)),
+        Command::Restructure(a) => {
+            simd_note();
+            interrupt::install()
+                .map_err(output::CliError::runtime)
+                .and_then(|()| restructure::run(*a))
+        }
         Command::Analyze(a) => analyze::run(a),
     };
     match result {

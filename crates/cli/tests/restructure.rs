@@ -330,6 +330,21 @@ fn same_inputs_give_the_same_bytes() {
 }
 
 #[test]
+fn an_unknown_simd_tier_is_named_and_the_widest_used() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = run_small_env(&["--duration", "1e-12"], &out, &[("SOOT_SIMD", "sse9")]);
+    ok(&o);
+    assert!(
+        stderr(&o)
+            .contains("note: SOOT_SIMD=\"sse9\" names no vector tier (portable, avx2, avx512)"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(summary(&out)["simd"], dem_core::simd::Tier::best().name());
+}
+
+#[test]
 fn print_config_is_complete_toml_that_round_trips() {
     let tmp = tempfile::tempdir().unwrap();
     let o = soot(

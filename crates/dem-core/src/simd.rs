@@ -75,9 +75,17 @@ fn from_u8(v: u8) -> Tier {
     Tier::ALL[v as usize]
 }
 
+/// What the environment variable `SOOT_SIMD` asks for: `None` when it is
+/// unset, `Some(Err(value))` when it names no tier (for front ends to report).
+pub fn requested() -> Option<Result<Tier, String>> {
+    let v = std::env::var("SOOT_SIMD").ok()?;
+    Some(Tier::parse(v.trim()).ok_or(v))
+}
+
 /// The tier the loops use: the widest the CPU runs, lowered by the
 /// environment variable `SOOT_SIMD` (`portable`, `avx2` or `avx512`) when
-/// that names a narrower one, or by [`set_tier`]. Unknown names are ignored.
+/// that names a narrower one, or by [`set_tier`]. Unknown names are ignored
+/// ([`requested`] reports them).
 #[inline]
 pub fn tier() -> Tier {
     let v = TIER.load(Ordering::Relaxed);
@@ -85,10 +93,10 @@ pub fn tier() -> Tier {
         return from_u8(v);
     }
     let best = Tier::best();
-    let t = std::env::var("SOOT_SIMD")
-        .ok()
-        .and_then(|s| Tier::parse(s.trim()))
-        .map_or(best, |asked| asked.min(best));
+    let t = match requested() {
+        Some(Ok(asked)) => asked.min(best),
+        _ => best,
+    };
     TIER.store(t as u8, Ordering::Relaxed);
     t
 }
