@@ -194,8 +194,9 @@ fn forced_unstable_dt_is_stopped_by_the_guard() {
     assert_eq!(s["stop"]["reason"], "guard");
     assert_eq!(s["stop"]["complete"], false);
     assert!(s["stop"]["message"].as_str().unwrap().contains("guard"));
+    // Without --vtk-every the orientations are not integrated, and not written.
     let vtp = std::fs::read_to_string(out.join("last_good.vtp")).unwrap();
-    assert!(vtp.contains("Name=\"rotation\"") && vtp.contains("NumberOfPoints=\"30\""));
+    assert!(vtp.contains("NumberOfPoints=\"30\"") && !vtp.contains("Name=\"rotation\""));
     assert!(!out.join("final.csv").exists());
 }
 

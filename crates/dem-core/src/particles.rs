@@ -39,7 +39,8 @@ pub struct Particles {
     pub vel: Vec<Vec3>,
     /// Angular velocity, rad/s.
     pub omega: Vec<Vec3>,
-    /// Orientation, kept for output only (spheres are isotropic).
+    /// Orientation, kept for output only (spheres are isotropic); empty
+    /// when not tracked ([`Particles::track_orientations`]).
     pub orient: Vec<UnitQuaternion<f64>>,
     /// Radius, m. No model assumes equal radii.
     pub radius: Vec<f64>,
@@ -211,8 +212,25 @@ impl Particles {
         }
     }
 
+    /// Integrate orientations from now on (from the identity, if they were
+    /// not tracked), or stop and drop them. They feed only output, so a run
+    /// that writes none need not pay for them (2 to 3 % of a step at N = 150).
+    pub fn track_orientations(&mut self, on: bool) {
+        if !on {
+            self.orient = Vec::new();
+        } else if self.orient.len() != self.len() {
+            self.orient = vec![UnitQuaternion::identity(); self.len()];
+        }
+    }
+
+    /// Whether orientations are integrated.
+    pub fn tracks_orientations(&self) -> bool {
+        !self.orient.is_empty()
+    }
+
     /// Advance orientations by the angular velocities over `dt`
-    /// (first-order quaternion update, renormalised; output only).
+    /// (first-order quaternion update, renormalised; output only; nothing
+    /// when they are not tracked).
     #[inline(always)]
     pub(crate) fn rotate_orientations(&mut self, dt: f64) {
         for (q, w) in self.orient.iter_mut().zip(&self.omega) {
@@ -243,6 +261,12 @@ mod tests {
             p.rotate_orientations(dt);
         }
         let rv = p.orient[0].scaled_axis();
+        // Untracked: nothing to integrate, and tracking again starts from the identity.
+        p.track_orientations(false);
+        p.rotate_orientations(dt);
+        assert!(!p.tracks_orientations() && p.orient.is_empty());
+        p.track_orientations(true);
+        assert_eq!(p.orient, vec![UnitQuaternion::identity()]);
         let exact_update = w.normalize() * (steps as f64 * 2.0 * (0.5e-3f64).atan());
         // 1,000 products and normalisations: a few ulps each.
         assert!(

@@ -76,8 +76,9 @@ pub fn timeseries_csv(rows: &[Row]) -> String {
 /// A VTK XML PolyData snapshot (`.vtp`, ASCII): one vertex per sphere with
 /// point arrays `radius`, `velocity`, `angular_velocity`, `rotation` (each
 /// sphere's rotation since the start as a rotation vector, axis times angle in
-/// rad: its magnitude shows which spheres rolled or spun) and `bonded` (1 when
-/// the particle has at least one neck), and one line cell per bond.
+/// rad: its magnitude shows which spheres rolled or spun; only when the
+/// orientations are tracked) and `bonded` (1 when the particle has at least
+/// one neck), and one line cell per bond.
 /// ParaView: Glyph filter, sphere, scale by `radius`.
 pub fn vtp(p: &Particles, bonds: &[[u32; 2]]) -> String {
     let (pos, radii) = (&p.pos[..], &p.radius[..]);
@@ -101,11 +102,11 @@ pub fn vtp(p: &Particles, bonds: &[[u32; 2]]) -> String {
         let _ = writeln!(s, "{r:e}");
     }
     s.push_str("</DataArray>\n");
-    for (name, v) in [
-        ("velocity", &p.vel[..]),
-        ("angular_velocity", &p.omega[..]),
-        ("rotation", &rotation[..]),
-    ] {
+    let mut arrays = vec![("velocity", &p.vel[..]), ("angular_velocity", &p.omega[..])];
+    if rotation.len() == n {
+        arrays.push(("rotation", &rotation[..]));
+    }
+    for (name, v) in arrays {
         let _ = writeln!(s, "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">");
         for x in v {
             let _ = writeln!(s, "{:e} {:e} {:e}", x.x, x.y, x.z);

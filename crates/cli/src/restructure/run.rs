@@ -651,8 +651,10 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
             cfg.restructuring.seed
         );
     }
-    let p = Particles::new(st.pos, st.radii, cfg.particle.density, cfg.particle.inertia)
+    let mut p = Particles::new(st.pos, st.radii, cfg.particle.density, cfg.particle.inertia)
         .map_err(|e| CliError::usage(format!("invalid aggregate: {e}")))?;
+    // Orientations feed only the VTK snapshots.
+    p.track_orientations(cfg.output.vtk_every > 0);
     let rule = NeckRule {
         fraction: cfg.restructuring.necking,
         d_crit: cfg.bond.d_crit,
