@@ -727,7 +727,7 @@ fn contacts_are_found_at_the_first_overlapping_step_across_rebuilds_and_resume()
             (q.vel, q.omega, q.orient) = (p.vel.clone(), p.omega.clone(), p.orient.clone());
             (q.force, q.torque) = (p.force.clone(), p.torque.clone());
             let mut s2 = make(&q);
-            s2.restore(sc.state.clone()).unwrap();
+            s2.restore(sc.state.clone(), &q).unwrap();
             resumed = Some((q, s2));
         }
         vv.step(&mut p, &mut sc, DT).unwrap();

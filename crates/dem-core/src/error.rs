@@ -57,6 +57,15 @@ pub enum CoreError {
         /// Actual length.
         got: usize,
     },
+    /// A restored state (a checkpoint) is inconsistent in itself or with the
+    /// scene it is restored into.
+    #[error("restored state: {what} {reason}")]
+    BadState {
+        /// Which part, with the index where it applies.
+        what: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A bond refers to a missing particle or joins a particle to itself.
     #[error("bond {index} ({i}, {j}) is invalid: {reason}")]
     BadBond {

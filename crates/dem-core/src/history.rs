@@ -32,6 +32,11 @@ impl PairHistory {
         }
     }
 
+    /// Slots on the free list (for checks of a restored state).
+    pub fn free_slots(&self) -> &[u32] {
+        &self.free
+    }
+
     /// Number of live records.
     pub fn live(&self) -> usize {
         if self.width == 0 {

@@ -212,6 +212,81 @@ impl Particles {
         }
     }
 
+    /// Check a state that did not come from [`Particles::new`] (a
+    /// checkpoint): one entry per particle in every array (orientations: one
+    /// or none), finite positions, velocities and spins, finite positive
+    /// radii, masses and inertias.
+    pub fn check(&self) -> Result<(), CoreError> {
+        let n = self.pos.len();
+        let lens = [
+            ("id", self.id.len()),
+            ("velocities", self.vel.len()),
+            ("angular velocities", self.omega.len()),
+            ("radii", self.radius.len()),
+            ("masses", self.mass.len()),
+            ("inverse masses", self.inv_mass.len()),
+            ("inertias", self.inertia.len()),
+            ("inverse inertias", self.inv_inertia.len()),
+            ("forces", self.force.len()),
+            ("torques", self.torque.len()),
+        ];
+        for (what, got) in lens {
+            if got != n {
+                return Err(CoreError::Length {
+                    what,
+                    expected: n,
+                    got,
+                });
+            }
+        }
+        if !self.orient.is_empty() && self.orient.len() != n {
+            return Err(CoreError::Length {
+                what: "orientations",
+                expected: n,
+                got: self.orient.len(),
+            });
+        }
+        let vectors = [
+            ("position", &self.pos),
+            ("velocity", &self.vel),
+            ("angular velocity", &self.omega),
+        ];
+        for (quantity, v) in vectors {
+            for (index, x) in v.iter().enumerate() {
+                if let Some(&value) = x.iter().find(|c| !c.is_finite()) {
+                    return Err(CoreError::BadParticle {
+                        index,
+                        quantity,
+                        value,
+                        reason: "not finite",
+                    });
+                }
+            }
+        }
+        let scalars = [
+            ("radius", &self.radius),
+            ("mass", &self.mass),
+            ("inverse mass", &self.inv_mass),
+            ("moment of inertia", &self.inertia),
+            ("inverse moment of inertia", &self.inv_inertia),
+        ];
+        for (quantity, v) in scalars {
+            if let Some((index, &value)) = v
+                .iter()
+                .enumerate()
+                .find(|(_, &x)| !(x.is_finite() && x > 0.0))
+            {
+                return Err(CoreError::BadParticle {
+                    index,
+                    quantity,
+                    value,
+                    reason: "must be finite and > 0",
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Integrate orientations from now on (from the identity, if they were
     /// not tracked), or stop and drop them. They feed only output, so a run
     /// that writes none need not pay for them (2 to 3 % of a step at N = 150).
@@ -245,6 +320,60 @@ impl Particles {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn check_names_what_is_wrong_in_a_restored_state() {
+        let p = Particles::new(
+            vec![Vec3::zeros(); 3],
+            vec![1e-8; 3],
+            1700.0,
+            Inertia::Solid,
+        )
+        .unwrap();
+        p.check().unwrap();
+        let mut q = p.clone();
+        q.mass.pop();
+        assert!(matches!(
+            q.check(),
+            Err(CoreError::Length {
+                what: "masses",
+                expected: 3,
+                got: 2
+            })
+        ));
+        let mut q = p.clone();
+        q.vel[1].y = f64::NAN;
+        assert!(matches!(
+            q.check(),
+            Err(CoreError::BadParticle {
+                index: 1,
+                quantity: "velocity",
+                ..
+            })
+        ));
+        let mut q = p.clone();
+        q.inertia[2] = 0.0;
+        assert!(matches!(
+            q.check(),
+            Err(CoreError::BadParticle {
+                index: 2,
+                quantity: "moment of inertia",
+                ..
+            })
+        ));
+        let mut q = p.clone();
+        q.orient.pop();
+        assert!(matches!(
+            q.check(),
+            Err(CoreError::Length {
+                what: "orientations",
+                ..
+            })
+        ));
+        let mut q = p.clone();
+        q.track_orientations(false);
+        q.check().unwrap();
+    }
 
     /// The update q <- (q + dt/2 (0, w) q) / |...| turns a freely spinning
     /// sphere by exactly 2 atan(|w| dt / 2) per step about w: the rotation

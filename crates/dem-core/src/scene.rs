@@ -192,19 +192,151 @@ impl Scene {
         &self.models
     }
 
-    /// Replace the evolving state (resume from a checkpoint). The state must
-    /// come from a scene built with the same models.
-    pub fn restore(&mut self, state: SceneState) -> Result<(), CoreError> {
-        if state.dissipated.len() != self.models.len() {
-            return Err(CoreError::Length {
-                what: "checkpoint models",
-                expected: self.models.len(),
-                got: state.dissipated.len(),
-            });
-        }
+    /// Replace the evolving state (resume from a checkpoint) over the
+    /// particles `p`. The state must come from a scene built with the same
+    /// models and lists: it is checked against this one and in itself (pairs
+    /// and bonds name existing particles, history slots exist), so that a
+    /// damaged checkpoint is refused here instead of failing mid-run.
+    pub fn restore(&mut self, state: SceneState, p: &Particles) -> Result<(), CoreError> {
+        self.check_state(&state, p.len())?;
         self.state = state;
+        self.refresh_bonded_flags();
         self.columns_valid = false;
         self.invalidate_candidates(false);
+        Ok(())
+    }
+
+    fn check_state(&self, st: &SceneState, n: usize) -> Result<(), CoreError> {
+        let bad = |what: String, reason: String| Err(CoreError::BadState { what, reason });
+        let m = self.models.len();
+        for (what, got) in [
+            ("dissipated work", st.dissipated.len()),
+            ("dashpot powers", st.last_power.len()),
+        ] {
+            if got != m {
+                return bad(format!("{what}:"), format!("{got} entries for {m} models"));
+            }
+        }
+        if !(st.time.is_finite() && st.time >= 0.0) {
+            return bad(
+                "time".into(),
+                format!("{} is not a finite time >= 0", st.time),
+            );
+        }
+        let (nb, mine) = (&st.neighbors, &self.state.neighbors);
+        if (nb.verlet_radius, nb.skin, nb.period) != (mine.verlet_radius, mine.skin, mine.period) {
+            return bad(
+                "neighbour list:".into(),
+                format!(
+                    "Verlet radius {:e} m, skin {:e} m, period {} differ from the scene's {:e} m, {:e} m, {}",
+                    nb.verlet_radius, nb.skin, nb.period, mine.verlet_radius, mine.skin, mine.period
+                ),
+            );
+        }
+        for (k, w) in nb.pairs.windows(2).enumerate() {
+            if w[0] >= w[1] {
+                return bad(
+                    format!("neighbour pair {}", k + 1),
+                    "is out of order".into(),
+                );
+            }
+        }
+        if let Some((k, &[i, j])) = nb
+            .pairs
+            .iter()
+            .enumerate()
+            .find(|(_, &[i, j])| !(i < j && (j as usize) < n))
+        {
+            return bad(
+                format!("neighbour pair {k} ({i}, {j})"),
+                format!("is not i < j < {n}"),
+            );
+        }
+        let h = &st.history;
+        if h.width != self.state.history.width {
+            return bad(
+                "contact history:".into(),
+                format!(
+                    "{} values per record, the scene's models keep {}",
+                    h.width, self.state.history.width
+                ),
+            );
+        }
+        let slots = h.data.len().checked_div(h.width).unwrap_or(0);
+        if h.width > 0 && !h.data.len().is_multiple_of(h.width) {
+            return bad(
+                "contact history:".into(),
+                format!(
+                    "{} values are not whole records of {}",
+                    h.data.len(),
+                    h.width
+                ),
+            );
+        }
+        if h.slot_of_pair.len() != nb.pairs.len() {
+            return bad(
+                "contact history:".into(),
+                format!(
+                    "{} slots for {} listed pairs",
+                    h.slot_of_pair.len(),
+                    nb.pairs.len()
+                ),
+            );
+        }
+        if let Some((k, &s)) = h
+            .slot_of_pair
+            .iter()
+            .enumerate()
+            .find(|(_, &s)| s != NONE && s as usize >= slots)
+        {
+            return bad(
+                format!("contact history of pair {k}:"),
+                format!("slot {s} of {slots}"),
+            );
+        }
+        if let Some(&s) = h.free_slots().iter().find(|&&s| s as usize >= slots) {
+            return bad(
+                "contact history:".into(),
+                format!("free slot {s} of {slots}"),
+            );
+        }
+        let b = &st.bonds;
+        if b.width != self.state.bonds.width {
+            return bad(
+                "bonds:".into(),
+                format!(
+                    "{} values per record, the bond model keeps {}",
+                    b.width, self.state.bonds.width
+                ),
+            );
+        }
+        if b.rest.len() != b.pairs.len() || b.history.len() != b.pairs.len() * b.width {
+            return bad(
+                "bonds:".into(),
+                format!(
+                    "{} pairs, {} rest lengths, {} history values",
+                    b.pairs.len(),
+                    b.rest.len(),
+                    b.history.len()
+                ),
+            );
+        }
+        for (index, (&[i, j], &rest)) in b.pairs.iter().zip(&b.rest).enumerate() {
+            if i == j || i as usize >= n || j as usize >= n {
+                return Err(CoreError::BadBond {
+                    index,
+                    i,
+                    j,
+                    reason: "refers to a missing particle or to itself",
+                });
+            }
+            if !(rest.is_finite() && rest > 0.0) {
+                return bad(
+                    format!("bond {index} ({i}, {j})"),
+                    format!("rest length {rest:e} m is not finite and > 0"),
+                );
+            }
+        }
         Ok(())
     }
 
@@ -661,5 +793,101 @@ fn pair_geometry(
         nz[k] *= inv;
         dist[k] = r;
         gap[k] = r - r_i[k] - r_j[k];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{HistoryMut, HistoryRef, Inertia, Vec3};
+
+    /// A neighbour model that keeps 7 history values per touching pair and
+    /// exerts no force: enough to give a state contact records.
+    struct Recorder;
+
+    impl PairModel for Recorder {
+        fn name(&self) -> &'static str {
+            "recorder"
+        }
+        fn source(&self) -> PairSource {
+            PairSource::Neighbours
+        }
+        fn range(&self, r_max: f64) -> f64 {
+            2.0 * r_max
+        }
+        fn history_len(&self) -> usize {
+            7
+        }
+        fn history_gap(&self) -> Option<f64> {
+            Some(0.0)
+        }
+        fn accumulate(
+            &self,
+            _: &PairBatch,
+            _: &Particles,
+            _: HistoryMut<'_>,
+            _: &mut crate::ForceAccum,
+            _: f64,
+        ) {
+        }
+        fn stored_energy(&self, _: &PairBatch, _: &Particles, _: HistoryRef<'_>) -> f64 {
+            0.0
+        }
+    }
+
+    /// Three overlapping spheres in a row, the first two bonded, forces evaluated once.
+    fn scene() -> (Particles, Scene) {
+        let pos = vec![
+            Vec3::zeros(),
+            Vec3::new(1.9, 0.0, 0.0),
+            Vec3::new(3.8, 0.0, 0.0),
+        ];
+        let mut p = Particles::new(pos, vec![1.0; 3], 1.0, Inertia::Solid).unwrap();
+        let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+        let mut s = Scene::new(vec![Box::new(Recorder)], bonds, 3.0, 20, &p).unwrap();
+        s.ensure_forces(&mut p);
+        (p, s)
+    }
+
+    #[test]
+    fn restore_accepts_its_own_state_and_refuses_damaged_ones() {
+        let (p, mut s) = scene();
+        let good = s.state.clone();
+        assert_eq!(
+            good.history.live(),
+            1,
+            "the unbonded touching pair (1, 2) has a record"
+        );
+        s.restore(good.clone(), &p).unwrap();
+        type Damage = fn(&mut SceneState);
+        let cases: [(&str, Damage); 9] = [
+            ("slot 5 of 1", |st| st.history.slot_of_pair[1] = 5),
+            ("slots for", |st| {
+                st.history.slot_of_pair.pop();
+            }),
+            ("values per record", |st| st.history.width = 3),
+            ("out of order", |st| st.neighbors.pairs.swap(0, 1)),
+            ("is not i < j < 3", |st| st.neighbors.pairs[1] = [1, 7]),
+            ("entries for 1 models", |st| st.dissipated.push(0.0)),
+            ("differ from the scene", |st| {
+                st.neighbors.verlet_radius = 2.5
+            }),
+            ("rest length", |st| st.bonds.rest[0] = f64::NAN),
+            ("time", |st| st.time = -1.0),
+        ];
+        for (needle, damage) in cases {
+            let mut st = good.clone();
+            damage(&mut st);
+            let e = s.restore(st, &p).unwrap_err().to_string();
+            assert!(e.contains(needle), "{needle:?} not in {e:?}");
+        }
+        let mut st = good.clone();
+        st.bonds.pairs[0] = [0, 9];
+        assert!(matches!(
+            s.restore(st, &p),
+            Err(CoreError::BadBond { index: 0, .. })
+        ));
+        // A refused state leaves the scene as it was.
+        assert_eq!(s.state, good);
     }
 }

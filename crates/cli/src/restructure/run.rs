@@ -763,10 +763,12 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         .resolve()
         .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
     let p = ck.particles;
+    p.check()
+        .map_err(|e| CliError::usage(format!("{}: damaged checkpoint: {e}", name.display())))?;
     let mut scene = build_scene(&cfg, ck.scene.bonds.clone(), &p)?;
     scene
-        .restore(ck.scene)
-        .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
+        .restore(ck.scene, &p)
+        .map_err(|e| CliError::usage(format!("{}: damaged checkpoint: {e}", name.display())))?;
     let dt_crit = scene.critical_dt(&p, &VelocityVerlet);
     let total = cfg.total_steps();
     if opts.log {
