@@ -1,14 +1,27 @@
 //! Checkpoints: everything a run needs to continue bit-identically, as
-//! bincode behind a magic header. The configuration travels as its TOML text
-//! (the same text `--print-config` prints), so the models are rebuilt from it.
+//! bincode behind a magic header and followed by a checksum of it. The
+//! configuration travels as its TOML text (the same text `--print-config`
+//! prints), so the models are rebuilt from it.
 
 use super::outputs::{Morph, Row, Snapshot};
 use dem_core::{Particles, SceneState};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// First bytes of a checkpoint file (name and format version).
-const MAGIC: &[u8; 8] = b"SOOTRCK1";
+/// First bytes of a checkpoint file (name and format version). Version 2
+/// appends the FNV-1a hash of the bincode payload (8 bytes, little endian),
+/// so that a damaged file is refused even where it still decodes.
+const MAGIC: &[u8; 8] = b"SOOTRCK2";
+
+/// Version 1 (no checksum), still read.
+const MAGIC_V1: &[u8; 8] = b"SOOTRCK1";
+
+/// 64-bit FNV-1a: any one changed byte changes it.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
 
 /// File name of the checkpoint inside the output directory.
 pub const FILE: &str = "checkpoint.bin";
@@ -60,35 +73,53 @@ pub struct Checkpoint {
 
 /// Encode a checkpoint.
 pub fn encode(ck: &Checkpoint) -> Result<Vec<u8>, String> {
+    let payload = bincode::serde::encode_to_vec(ck, bincode::config::standard())
+        .map_err(|e| format!("cannot encode checkpoint: {e}"))?;
     let mut out = MAGIC.to_vec();
-    out.extend(
-        bincode::serde::encode_to_vec(ck, bincode::config::standard())
-            .map_err(|e| format!("cannot encode checkpoint: {e}"))?,
-    );
+    out.extend_from_slice(&payload);
+    out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
     Ok(out)
 }
 
 /// Decode a checkpoint; `name` is used in errors.
 pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
-    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+    let head = bytes.get(..MAGIC.len());
+    let payload = if head == Some(&MAGIC[..]) {
+        let body = &bytes[MAGIC.len()..];
+        if body.len() < 8 {
+            return Err(format!(
+                "{}: corrupt checkpoint (truncated)",
+                name.display()
+            ));
+        }
+        let (payload, sum) = body.split_at(body.len() - 8);
+        if fnv1a(payload).to_le_bytes() != sum {
+            return Err(format!(
+                "{}: damaged checkpoint (its checksum does not match its contents)",
+                name.display()
+            ));
+        }
+        payload
+    } else if head == Some(&MAGIC_V1[..]) {
+        &bytes[MAGIC_V1.len()..]
+    } else {
         return Err(format!(
             "{}: not a `soot restructure` checkpoint (or from an incompatible version)",
             name.display()
         ));
-    }
+    };
     let (ck, used): (Checkpoint, usize) =
-        bincode::serde::decode_from_slice(&bytes[MAGIC.len()..], bincode::config::standard())
-            .map_err(|e| {
-                format!(
-                    "{}: corrupt or incompatible checkpoint: {e}",
-                    name.display()
-                )
-            })?;
-    if used != bytes.len() - MAGIC.len() {
+        bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| {
+            format!(
+                "{}: corrupt or incompatible checkpoint: {e}",
+                name.display()
+            )
+        })?;
+    if used != payload.len() {
         return Err(format!(
             "{}: corrupt checkpoint ({} trailing bytes)",
             name.display(),
-            bytes.len() - MAGIC.len() - used
+            payload.len() - used
         ));
     }
     Ok(ck)
@@ -159,6 +190,23 @@ mod tests {
             .contains("not a"));
         assert!(decode(&bytes[..bytes.len() - 3], Path::new("c"))
             .unwrap_err()
-            .contains("corrupt"));
+            .contains("damaged"));
+        // One changed byte anywhere after the header, even inside a float
+        // that would still decode, is refused by the checksum.
+        for k in [
+            MAGIC.len(),
+            bytes.len() / 2,
+            bytes.len() - 9,
+            bytes.len() - 1,
+        ] {
+            let mut bad = bytes.clone();
+            bad[k] ^= 0x10;
+            let e = decode(&bad, Path::new("c")).unwrap_err();
+            assert!(e.contains("checksum"), "byte {k}: {e}");
+        }
+        // Version 1 files (no checksum) are still read.
+        let mut v1 = MAGIC_V1.to_vec();
+        v1.extend_from_slice(&bytes[MAGIC.len()..bytes.len() - 8]);
+        assert_eq!(decode(&v1, Path::new("c")).unwrap().scene, ck.scene);
     }
 }
