@@ -95,24 +95,7 @@ impl Particles {
                 reason: "exceeds u32",
             });
         }
-        for (i, (p, &r)) in pos.iter().zip(&radius).enumerate() {
-            if let Some(&v) = p.iter().find(|v| !v.is_finite()) {
-                return Err(CoreError::BadParticle {
-                    index: i,
-                    quantity: "position",
-                    value: v,
-                    reason: "not finite",
-                });
-            }
-            if !(r.is_finite() && r > 0.0) {
-                return Err(CoreError::BadParticle {
-                    index: i,
-                    quantity: "radius",
-                    value: r,
-                    reason: "must be finite and > 0",
-                });
-            }
-        }
+        check_geometry(&pos, &radius)?;
         let n = pos.len();
         let mass: Vec<f64> = radius
             .iter()
@@ -246,11 +229,8 @@ impl Particles {
                 got: self.orient.len(),
             });
         }
-        let vectors = [
-            ("position", &self.pos),
-            ("velocity", &self.vel),
-            ("angular velocity", &self.omega),
-        ];
+        check_geometry(&self.pos, &self.radius)?;
+        let vectors = [("velocity", &self.vel), ("angular velocity", &self.omega)];
         for (quantity, v) in vectors {
             for (index, x) in v.iter().enumerate() {
                 if let Some(&value) = x.iter().find(|c| !c.is_finite()) {
@@ -264,7 +244,6 @@ impl Particles {
             }
         }
         let scalars = [
-            ("radius", &self.radius),
             ("mass", &self.mass),
             ("inverse mass", &self.inv_mass),
             ("moment of inertia", &self.inertia),
@@ -315,6 +294,30 @@ impl Particles {
             *q = UnitQuaternion::new_unchecked(u * (1.0 / u.norm()));
         }
     }
+}
+
+/// Finite centres and finite positive radii, particle by particle (the
+/// check of [`Particles::new`] and of [`Particles::check`]).
+fn check_geometry(pos: &[Vec3], radius: &[f64]) -> Result<(), CoreError> {
+    for (i, (p, &r)) in pos.iter().zip(radius).enumerate() {
+        if let Some(&v) = p.iter().find(|v| !v.is_finite()) {
+            return Err(CoreError::BadParticle {
+                index: i,
+                quantity: "position",
+                value: v,
+                reason: "not finite",
+            });
+        }
+        if !(r.is_finite() && r > 0.0) {
+            return Err(CoreError::BadParticle {
+                index: i,
+                quantity: "radius",
+                value: r,
+                reason: "must be finite and > 0",
+            });
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

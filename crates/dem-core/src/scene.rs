@@ -114,16 +114,7 @@ impl Scene {
                 reason: "must be finite and > 0",
             });
         }
-        for (k, &[i, j]) in bonds.pairs.iter().enumerate() {
-            if i == j || j as usize >= p.len() {
-                return Err(CoreError::BadBond {
-                    index: k,
-                    i,
-                    j,
-                    reason: "refers to a missing particle or to itself",
-                });
-            }
-        }
+        check_bond_pairs(&bonds.pairs, p.len())?;
         let r_max = p.max_radius();
         let mut max_range: f64 = 0.0;
         let (mut nb_width, mut bond_width) = (0, 0);
@@ -321,15 +312,8 @@ impl Scene {
                 ),
             );
         }
+        check_bond_pairs(&b.pairs, n)?;
         for (index, (&[i, j], &rest)) in b.pairs.iter().zip(&b.rest).enumerate() {
-            if i == j || i as usize >= n || j as usize >= n {
-                return Err(CoreError::BadBond {
-                    index,
-                    i,
-                    j,
-                    reason: "refers to a missing particle or to itself",
-                });
-            }
             if !(rest.is_finite() && rest > 0.0) {
                 return bad(
                     format!("bond {index} ({i}, {j})"),
@@ -756,6 +740,22 @@ impl Scene {
         }
         Ok(())
     }
+}
+
+/// Every bond joins two different particles among the `n` of the scene
+/// (the check of [`Scene::new`] and of [`Scene::restore`]).
+fn check_bond_pairs(pairs: &[[u32; 2]], n: usize) -> Result<(), CoreError> {
+    for (k, &[i, j]) in pairs.iter().enumerate() {
+        if i == j || i as usize >= n || j as usize >= n {
+            return Err(CoreError::BadBond {
+                index: k,
+                i,
+                j,
+                reason: "refers to a missing particle or to itself",
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Normal, distance and gap of every listed pair `ij` into the columns `n`,
