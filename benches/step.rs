@@ -3,14 +3,15 @@
 //! capillary, Verlet radius 70 nm) and with bond + friction + van der Waals
 //! (Verlet radius 42 nm), the compacted end state of a 0 %-neck restructuring
 //! run, and N = 1,500 and 15,000 as tiled copies; then the first and the
-//! compacted scene under each SIMD tier the CPU runs (group `tier`).
+//! compacted scene under each SIMD tier the CPU runs (group `tier`); and one
+//! neighbour-list build of each (group `list_build`).
 //!
 //! Run: `cargo bench --bench step`. Results in docs/PERFORMANCE.md.
 
 use common::{build, compacted, tiled, Set};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dem_core::simd::{self, Tier};
-use dem_core::{Integrator, VelocityVerlet};
+use dem_core::{Integrator, NeighborList, VelocityVerlet};
 
 mod common;
 
@@ -50,6 +51,26 @@ fn bench_steps(c: &mut Criterion) {
     g.finish();
 }
 
+/// One neighbour-list build (Verlet radius 70 nm) of the scenes above: the
+/// list is rebuilt every 20 steps, so a twentieth of this is in each step.
+fn bench_list_build(c: &mut Criterion) {
+    let mut g = c.benchmark_group("list_build");
+    for (name, (pos, _)) in [
+        ("n150", tiled(1)),
+        ("n150_compacted", compacted()),
+        ("n1500", tiled(10)),
+        ("n15000", tiled(100)),
+    ] {
+        g.throughput(Throughput::Elements(pos.len() as u64));
+        if pos.len() >= 15_000 {
+            g.sample_size(20);
+        }
+        let mut list = NeighborList::new(70e-9, 1.1e-9, 20);
+        g.bench_function(name, |b| b.iter(|| list.build(std::hint::black_box(&pos))));
+    }
+    g.finish();
+}
+
 /// Two of the scenes above under every SIMD tier this CPU runs
 /// (`dem_core::simd`; the group above uses the widest, or `SOOT_SIMD`'s).
 fn bench_tiers(c: &mut Criterion) {
@@ -78,5 +99,5 @@ fn bench_tiers(c: &mut Criterion) {
     simd::set_tier(before).expect("it was in use");
 }
 
-criterion_group!(benches, bench_steps, bench_tiers);
+criterion_group!(benches, bench_steps, bench_list_build, bench_tiers);
 criterion_main!(benches);

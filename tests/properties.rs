@@ -225,3 +225,56 @@ proptest! {
         }
     }
 }
+
+/// Every pair closer than `rv`, by testing all of them.
+fn all_pairs(pos: &[Vec3], rv: f64) -> Vec<[u32; 2]> {
+    let mut out = Vec::new();
+    for i in 0..pos.len() {
+        for j in i + 1..pos.len() {
+            if (pos[j] - pos[i]).norm_squared() < rv * rv {
+                out.push([i as u32, j as u32]);
+            }
+        }
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(cases(300)))]
+
+    /// The cell-binned list is exactly the brute-force list, in (i, j) order,
+    /// for clouds of any shape: points snapped to a lattice of spacing
+    /// `rv / q` (so that many sit on cell faces and at exactly `rv`), and
+    /// boxes flattened to a plane or a line (one or two cells across).
+    #[test]
+    fn neighbour_list_is_every_pair_within_the_verlet_radius(
+        raw in proptest::collection::vec((0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0), 2..160),
+        side in 0.5f64..12.0,
+        flat in 0usize..4,
+        q in 0u32..4,
+    ) {
+        let rv = 1.0;
+        let pos: Vec<Vec3> = raw
+            .iter()
+            .map(|&(x, y, z)| {
+                let mut p = Vec3::new(x, y, z) * side;
+                if q > 0 {
+                    p = p.map(|c| (c * q as f64).round() / q as f64);
+                }
+                match flat {
+                    1 => p.z = 0.0,
+                    2 => { p.y = 0.0; p.z = 0.0 }
+                    _ => {}
+                }
+                p
+            })
+            .collect();
+        let mut nl = dem_core::NeighborList::new(rv, 0.1, 20);
+        nl.build(&pos);
+        prop_assert_eq!(&nl.pairs, &all_pairs(&pos, rv));
+        // A second build into the same scratch gives the same list.
+        let first = nl.pairs.clone();
+        nl.build(&pos);
+        prop_assert_eq!(&nl.pairs, &first);
+    }
+}

@@ -33,9 +33,22 @@ pub struct NeighborList {
 
 #[derive(Debug, Clone, Default, PartialEq)]
 struct CellScratch {
+    /// Cell of each particle, the start of each cell in `sorted`, and the
+    /// fill pointers while sorting into cells.
     cell_of: Vec<u32>,
     start: Vec<u32>,
+    fill: Vec<u32>,
+    /// Particle indices in cell order, and their coordinates as columns.
     sorted: Vec<u32>,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    /// Partners found for the current particle (branch-free writes).
+    hits: Vec<u32>,
+    /// Every pair found, as (lower, higher) index, before sorting.
+    found: Vec<[u32; 2]>,
+    /// Counting-sort offsets, one per particle.
+    row: Vec<u32>,
 }
 
 impl NeighborList {
@@ -66,7 +79,9 @@ impl NeighborList {
     }
 
     /// Rebuild from scratch by binning particles into cubic cells of side at
-    /// least the Verlet radius and scanning the 27 surrounding cells.
+    /// least the Verlet radius. Each cell is paired with itself and its 13
+    /// forward neighbours (half of the 27), so every pair is tested once; the
+    /// pairs found are then sorted by i and j (a counting sort by i).
     pub fn build(&mut self, pos: &[Vec3]) {
         self.pairs.clear();
         self.built_at.clear();
@@ -113,7 +128,8 @@ impl NeighborList {
             [0, 1, 2].map(|k| (((p[k] - lo[k]) * inv) as usize).min(dims[k] - 1))
         };
         for p in pos {
-            // Non-finite coordinates saturate to cell 0 here; they are skipped below.
+            // Non-finite coordinates saturate to a cell here; their distances
+            // are NaN or infinite below, so they pair with nothing.
             let c = coord(p);
             let id = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
             s.cell_of.push(id as u32);
@@ -122,39 +138,112 @@ impl NeighborList {
         for c in 0..ncell {
             s.start[c + 1] += s.start[c];
         }
+        s.fill.clear();
+        s.fill.extend_from_slice(&s.start[..ncell]);
         s.sorted.clear();
         s.sorted.resize(n, 0);
-        let mut fill = s.start.clone();
         for (i, &c) in s.cell_of.iter().enumerate() {
-            s.sorted[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
+            let f = &mut s.fill[c as usize];
+            s.sorted[*f as usize] = i as u32;
+            *f += 1;
+        }
+        for col in [&mut s.xs, &mut s.ys, &mut s.zs] {
+            col.clear();
+        }
+        for &i in &s.sorted {
+            let p = &pos[i as usize];
+            s.xs.push(p.x);
+            s.ys.push(p.y);
+            s.zs.push(p.z);
         }
         let rv2 = self.verlet_radius * self.verlet_radius;
-        let mut row: Vec<u32> = Vec::new();
-        for i in 0..n {
-            if !finite(&pos[i]) {
-                continue;
-            }
-            let c = coord(&pos[i]);
-            row.clear();
-            // Cells are numbered x-fastest, so the three cells x-1..=x+1 of
-            // each (y, z) row are one contiguous range of `sorted`.
-            let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(dims[0] - 1));
-            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {
-                for y in c[1].saturating_sub(1)..=(c[1] + 1).min(dims[1] - 1) {
-                    let row_id = (z * dims[1] + y) * dims[0];
-                    let (a, b) = (s.start[row_id + x0], s.start[row_id + x1 + 1]);
-                    for &j in &s.sorted[a as usize..b as usize] {
-                        // A NaN distance fails the comparison, so non-finite partners drop out.
-                        if j as usize > i && (pos[j as usize] - pos[i]).norm_squared() < rv2 {
-                            row.push(j);
+        s.found.clear();
+        let start = &s.start[..];
+        let (sorted, xs, ys, zs) = (&s.sorted[..n], &s.xs[..n], &s.ys[..n], &s.zs[..n]);
+        let row_id = |y: usize, z: usize| (z * dims[1] + y) * dims[0];
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let c = row_id(y, z) + x;
+                    let (c0, c1) = (start[c] as usize, start[c + 1] as usize);
+                    if c0 == c1 {
+                        continue;
+                    }
+                    // Cells are numbered x-fastest, so the cells x-1..=x+1 of
+                    // a (y, z) row are one contiguous range of `sorted`. The
+                    // forward half of the neighbourhood: the rest of the own
+                    // cell and cell x+1 (range 0, from each particle on); row
+                    // y+1 of plane z; rows y-1..=y+1 of plane z+1.
+                    let (x0, x1) = (x.saturating_sub(1), (x + 1).min(dims[0] - 1));
+                    let span = |r: usize| (start[r + x0] as usize, start[r + x1 + 1] as usize);
+                    let mut ranges = [(0usize, 0usize); 5];
+                    ranges[0].1 = start[row_id(y, z) + x1 + 1] as usize;
+                    if y + 1 < dims[1] {
+                        ranges[1] = span(row_id(y + 1, z));
+                    }
+                    if z + 1 < dims[2] {
+                        let ys_ = y.saturating_sub(1)..=(y + 1).min(dims[1] - 1);
+                        for (k, yy) in ys_.enumerate() {
+                            ranges[2 + k] = span(row_id(yy, z + 1));
                         }
+                    }
+                    let most: usize = ranges.iter().map(|r| r.1 - r.0).sum::<usize>() + c1 - c0;
+                    if s.hits.len() < most {
+                        s.hits.resize(most, 0);
+                    }
+                    for a in c0..c1 {
+                        ranges[0].0 = a + 1;
+                        let (px, py, pz) = (xs[a], ys[a], zs[a]);
+                        let mut m = 0;
+                        for &(b0, b1) in &ranges {
+                            let (bx, by, bz) = (&xs[b0..b1], &ys[b0..b1], &zs[b0..b1]);
+                            let bi = &sorted[b0..b1];
+                            let hits = &mut s.hits[m..m + bi.len()];
+                            // Written unconditionally and kept by advancing
+                            // the count: a branch would mispredict at every
+                            // hit. A NaN or infinite distance fails the test.
+                            let mut h = 0;
+                            for k in 0..bi.len() {
+                                let (dx, dy, dz) = (bx[k] - px, by[k] - py, bz[k] - pz);
+                                hits[h] = bi[k];
+                                h += (dx * dx + dy * dy + dz * dz < rv2) as usize;
+                            }
+                            m += h;
+                        }
+                        let i = sorted[a];
+                        s.found.extend(
+                            s.hits[..m]
+                                .iter()
+                                .map(|&j| if i < j { [i, j] } else { [j, i] }),
+                        );
                     }
                 }
             }
-            row.sort_unstable();
-            self.pairs.extend(row.iter().map(|&j| [i as u32, j]));
         }
+        // Sorted by i, then j: two stable counting sorts, by j and then by i.
+        let found = s.found.len();
+        self.pairs.resize(found, [0, 0]);
+        for (key, from_found) in [(1, true), (0, false)] {
+            s.row.clear();
+            s.row.resize(n + 1, 0);
+            let (src, dst) = if from_found {
+                (&s.found[..], &mut self.pairs[..])
+            } else {
+                (&self.pairs[..], &mut s.found[..])
+            };
+            for pr in src {
+                s.row[pr[key] as usize + 1] += 1;
+            }
+            for i in 0..n {
+                s.row[i + 1] += s.row[i];
+            }
+            for &pr in src {
+                let f = &mut s.row[pr[key] as usize];
+                dst[*f as usize] = pr;
+                *f += 1;
+            }
+        }
+        std::mem::swap(&mut self.pairs, &mut s.found);
     }
 
     /// Count one more step since the build.
