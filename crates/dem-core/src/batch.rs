@@ -69,9 +69,10 @@ impl PairColumns {
 /// Pairs that some model may act on this step, with their geometry.
 #[derive(Debug, Clone, Default)]
 pub struct PairBatch {
-    /// Records of the pairs contact laws act on. Neighbour batch: the listed
-    /// pairs whose gap is below the scene's history gap (touching pairs,
-    /// bonded ones included, flagged). Bond batch: every bond.
+    /// Records of the pairs contact laws act on. Neighbour batch: the
+    /// unbonded listed pairs whose gap is below the scene's history gap
+    /// (touching pairs; a bond acts through the bond batch instead). Bond
+    /// batch: every bond.
     pub pairs: Vec<PairGeom>,
     /// Neighbour batch: every listed pair as columns (empty for bonds).
     pub cols: PairColumns,

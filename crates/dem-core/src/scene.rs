@@ -537,8 +537,9 @@ impl Scene {
         crate::vectorized!(pair_geometry(pos, ij, r_i, r_j, [nx, ny, nz], dist, gap));
         let (ij, nx, ny, nz) = (&c.ij[..], &c.nx[..len], &c.ny[..len], &c.nz[..len]);
         let (dist, gap) = (&c.dist[..len], &c.gap[..len]);
-        // Records for the touching pairs; history created on contact, and
-        // cleared (its spring energy dissipated) when the contact is lost.
+        // Records for the touching unbonded pairs; history created on
+        // contact, and cleared (its spring energy dissipated) when the
+        // contact is lost. Bonded pairs get none: the bonds act on them.
         let recs = &mut self.nb_batch.pairs;
         recs.clear();
         let Some(hg) = self.history_gap else {
@@ -552,7 +553,8 @@ impl Scene {
         // build on no gap changes by more than the skin (by twice the skin
         // from any later state: a resume, a broken bond). Found once, without
         // branches (which would mispredict at every contact), with the pairs
-        // holding a record.
+        // holding a record. Bonded pairs are left out; a broken bond makes
+        // its pair a candidate (`break_bond` searches again).
         let cand = &mut self.candidates;
         if !self.candidates_valid {
             let lim = hg + self.candidate_margin * (1.0 + 1e-9);
@@ -562,7 +564,7 @@ impl Scene {
             let mut m = 0;
             for k in 0..len {
                 cand[m] = k as u32;
-                m += ((gap[k] < lim) | (slots[k] != NONE)) as usize;
+                m += (((gap[k] < lim) & !bonded[k]) | (slots[k] != NONE)) as usize;
             }
             cand.truncate(m);
             self.candidates_valid = true;
@@ -570,8 +572,8 @@ impl Scene {
         for &k in cand.iter() {
             let k = k as usize;
             let g = gap[k];
-            if g < hg {
-                let slot = if bonded[k] { NONE } else { hist.ensure(k) };
+            if g < hg && !bonded[k] {
+                let slot = hist.ensure(k);
                 let [i, j] = ij[k];
                 recs.push(PairGeom {
                     n: crate::Vec3::new(nx[k], ny[k], nz[k]),
@@ -581,7 +583,7 @@ impl Scene {
                     i,
                     j,
                     slot,
-                    bonded: bonded[k],
+                    bonded: false,
                 });
             } else if hist.slot_of_pair[k] != NONE {
                 let s = hist.slot_of_pair[k] as usize * hist.width;
@@ -889,5 +891,20 @@ mod tests {
         ));
         // A refused state leaves the scene as it was.
         assert_eq!(s.state, good);
+    }
+
+    /// Contact laws see the touching unbonded pairs only; a broken bond's
+    /// pair becomes one at the next evaluation.
+    #[test]
+    fn records_leave_out_bonded_pairs_until_the_bond_breaks() {
+        let (mut p, mut s) = scene();
+        let recorded =
+            |s: &Scene| -> Vec<[u32; 2]> { s.nb_batch.pairs.iter().map(|g| [g.i, g.j]).collect() };
+        assert_eq!(recorded(&s), vec![[1, 2]]);
+        assert!(s.nb_batch.pairs.iter().all(|g| !g.bonded && g.slot != NONE));
+        s.break_bond(0);
+        s.compute_forces(&mut p, 0.0, Quadrature::Left);
+        assert_eq!(recorded(&s), vec![[0, 1], [1, 2]]);
+        assert_eq!(s.contact_count(), 2);
     }
 }
