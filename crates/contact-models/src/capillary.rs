@@ -1,6 +1,6 @@
 //! Sigmoid capillary attraction, paper Eq. 23.
 
-use crate::kernels::{capillary_force, capillary_potential};
+use crate::kernels::{capillary_potential, capillary_radial};
 use crate::{check, ParamError};
 use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles};
 use serde::{Deserialize, Serialize};
@@ -106,14 +106,15 @@ impl PairModel for Capillary {
     }
 }
 
-/// Add the force of Eq. 23 at each distance below `range` to `radial`.
+/// Add the force of Eq. 23 over the distance (see `ForceAccum::radial`) at
+/// each distance below `range` to `radial`.
 /// Branch-free over the distance column: the loop vectorises. Its inputs are
 /// arguments so that, inlined into [`dem_core::vectorized!`]'s closures,
 /// they are values rather than captured references.
 #[inline(always)]
 fn add_forces(psi: f64, kappa: f64, dc: f64, range: f64, dist: &[f64], radial: &mut [f64]) {
     for (&d, fr) in dist.iter().zip(radial.iter_mut()) {
-        let f = capillary_force(psi, kappa, dc, d);
+        let f = capillary_radial(psi, kappa, dc, d);
         *fr += if d < range { f } else { 0.0 };
     }
 }

@@ -243,6 +243,20 @@ pub fn hamaker_force(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
     hamaker_force_raw(a, r1, r2, gap.max(h0))
 }
 
+/// [`hamaker_force`] divided by the centre distance `dist` (= r1 + r2 + gap),
+/// N/m, with one division. Since Q - P = 4 r1 r2, the bracket of
+/// [`hamaker_force_raw`] is 2 r1 r2 w [2 - (P^2 + Q^2) w] with w = 1/(PQ);
+/// w / dist is the one reciprocal. The divider bounds the van der Waals loop.
+#[inline(always)]
+pub fn hamaker_radial(a: f64, r1: f64, r2: f64, gap: f64, dist: f64, h0: f64) -> f64 {
+    let g = gap.max(h0);
+    let p = g * (2.0 * r1 + 2.0 * r2 + g);
+    let q = (2.0 * r1 + g) * (2.0 * r2 + g);
+    let rr = 2.0 * r1 * r2;
+    let w = 1.0 / (p * q * dist);
+    -(a * (r1 + r2 + g) / 3.0) * (rr * w) * (2.0 - (p * p + q * q) * (w * dist))
+}
+
 /// Potential consistent with [`hamaker_force`]: Eq. 18 above `h0`, its
 /// linear continuation (constant force) below, J.
 #[inline]
@@ -366,6 +380,13 @@ pub fn capillary_force(psi: f64, kappa: f64, d_cutoff: f64, d: f64) -> f64 {
     psi / (1.0 + exp_bounded(2.0 * kappa * (d - d_cutoff)))
 }
 
+/// [`capillary_force`] divided by the centre distance `d`, N/m, with its one
+/// division.
+#[inline(always)]
+pub fn capillary_radial(psi: f64, kappa: f64, d_cutoff: f64, d: f64) -> f64 {
+    psi / ((1.0 + exp_bounded(2.0 * kappa * (d - d_cutoff))) * d)
+}
+
 /// ln cosh(y) without overflow.
 #[inline]
 fn ln_cosh(y: f64) -> f64 {
@@ -398,6 +419,44 @@ mod tests {
                 / (2.0 * h);
             let f = hamaker_force_raw(a, r1, r2, g);
             assert!((num - f).abs() <= 1e-6 * f.abs(), "gap {g}: {num} vs {f}");
+        }
+    }
+
+    /// The one-division forms over the centre distance agree with the
+    /// forces divided by it, saturated gaps and unequal radii included. Both
+    /// van der Waals forms lose digits to the cancellation in the bracket as
+    /// P and Q approach each other (large gaps): s = (P^2 + Q^2) / PQ tends
+    /// to 2, and the error grows like s / |2 - s| ulps. Tolerance: 8 ulps
+    /// times that factor plus one.
+    #[test]
+    fn radial_forms_are_the_forces_over_the_distance() {
+        let (a, h0) = (1e-19, 1e-9);
+        for &(r1, r2) in &[(14e-9, 14e-9), (14e-9, 5e-9), (3e-9, 40e-9)] {
+            for &g in &[-2e-9, 0.0, 0.5e-9, 1e-9, 1.7e-9, 5e-9, 9.9e-9, 30e-9] {
+                let d = r1 + r2 + g;
+                let want = hamaker_force(a, r1, r2, g, h0) / d;
+                let got = hamaker_radial(a, r1, r2, g, d, h0);
+                let gs = g.max(h0);
+                let (p, q) = (
+                    gs * (2.0 * r1 + 2.0 * r2 + gs),
+                    (2.0 * r1 + gs) * (2.0 * r2 + gs),
+                );
+                let s = (p * p + q * q) / (p * q);
+                let tol = 8.0 * f64::EPSILON * (1.0 + s / (2.0 - s).abs());
+                assert!(
+                    (got - want).abs() <= tol * want.abs(),
+                    "{r1} {r2} {g}: {got} vs {want}"
+                );
+            }
+        }
+        let (psi, dc) = (1e-9, 56e-9);
+        for &d in &[10e-9, 28e-9, 55e-9, 56e-9, 60e-9, 68.9e-9, 200e-9] {
+            let want = capillary_force(psi, 10.0 / dc, dc, d) / d;
+            let got = capillary_radial(psi, 10.0 / dc, dc, d);
+            assert!(
+                (got - want).abs() <= 1e-15 * want.abs(),
+                "{d}: {got} vs {want}"
+            );
         }
     }
 

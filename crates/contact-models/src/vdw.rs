@@ -1,6 +1,6 @@
 //! Hamaker van der Waals attraction between spheres, paper Eqs. 18-20.
 
-use crate::kernels::{hamaker_force, hamaker_potential};
+use crate::kernels::{hamaker_potential, hamaker_radial};
 use crate::{check, ParamError};
 use dem_core::{ForceAccum, HistoryMut, HistoryRef, PairBatch, PairModel, PairSource, Particles};
 use serde::{Deserialize, Serialize};
@@ -65,6 +65,9 @@ impl PairModel for Hamaker {
     fn range(&self, r_max: f64) -> f64 {
         2.0 * r_max + self.p.cutoff_gap
     }
+    fn near_pairs(&self) -> bool {
+        true
+    }
 
     fn accumulate(
         &self,
@@ -77,10 +80,13 @@ impl PairModel for Hamaker {
         let (a, h0, cut) = (self.p.hamaker_particle, self.p.h0, self.p.cutoff_gap);
         let c = &b.cols;
         let len = c.len();
-        let (gap, r_i, r_j) = (&c.gap[..len], &c.r_i[..len], &c.r_j[..len]);
-        for (k, fr) in out.radial[..len].iter_mut().enumerate() {
-            if gap[k] < cut {
-                *fr += hamaker_force(a, r_i[k], r_j[k], gap[k], h0);
+        let cols = [&c.gap[..len], &c.dist[..len], &c.r_i[..len], &c.r_j[..len]];
+        let radial = &mut out.radial[..len];
+        let mut f = [0.0; BLOCK];
+        for near in b.near.chunks(BLOCK) {
+            dem_core::vectorized!(near_forces(a, h0, cut, near, cols, &mut f));
+            for (&k, &fk) in near.iter().zip(&f) {
+                radial[k as usize] += fk;
             }
         }
     }
@@ -95,5 +101,29 @@ impl PairModel for Hamaker {
                 hamaker_potential(a, ri, rj, c.gap[k], h0) - hamaker_potential(a, ri, rj, cut, h0)
             })
             .sum()
+    }
+}
+
+/// Near pairs per block of [`near_forces`].
+const BLOCK: usize = 64;
+
+/// The force over the distance of each near pair `near` into `f`, zero
+/// beyond the cutoff gap; `cols` are the gap, distance and radius columns.
+/// Gathers, then branch-free arithmetic over the block: nearly every near
+/// pair is within the cutoff, so computing all of them wastes little and the
+/// loop vectorises (packed divisions).
+#[inline(always)]
+fn near_forces(a: f64, h0: f64, cut: f64, near: &[u32], cols: [&[f64]; 4], f: &mut [f64; BLOCK]) {
+    let [gap, dist, r_i, r_j] = cols;
+    // Unused lanes: beyond the cutoff, with finite values.
+    let (mut g, mut d) = ([cut; BLOCK], [1.0; BLOCK]);
+    let (mut ri, mut rj) = ([1.0; BLOCK], [1.0; BLOCK]);
+    for (m, &k) in near.iter().enumerate().take(BLOCK) {
+        let k = k as usize;
+        (g[m], d[m], ri[m], rj[m]) = (gap[k], dist[k], r_i[k], r_j[k]);
+    }
+    for m in 0..BLOCK {
+        let fr = hamaker_radial(a, ri[m], rj[m], g[m], d[m], h0);
+        f[m] = if g[m] < cut { fr } else { 0.0 };
     }
 }

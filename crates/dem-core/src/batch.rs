@@ -42,12 +42,14 @@ pub struct PairColumns {
     pub r_i: Vec<f64>,
     /// Radius of j, m.
     pub r_j: Vec<f64>,
-    /// Unit normal from i to j, x component.
-    pub nx: Vec<f64>,
-    /// Unit normal, y component.
-    pub ny: Vec<f64>,
-    /// Unit normal, z component.
-    pub nz: Vec<f64>,
+    /// Separation x_j - x_i, x component, m. Not normalised: the central
+    /// forces are scattered along it (see [`crate::ForceAccum::radial`]),
+    /// which saves a division per pair.
+    pub dx: Vec<f64>,
+    /// Separation, y component, m.
+    pub dy: Vec<f64>,
+    /// Separation, z component, m.
+    pub dz: Vec<f64>,
     /// Centre distance, m.
     pub dist: Vec<f64>,
     /// Surface gap, m.
@@ -76,6 +78,11 @@ pub struct PairBatch {
     pub pairs: Vec<PairGeom>,
     /// Neighbour batch: every listed pair as columns (empty for bonds).
     pub cols: PairColumns,
+    /// Neighbour batch, while a model whose [`crate::PairModel::near_pairs`]
+    /// is true is called: the indices into `cols`, ascending, of the listed
+    /// pairs that can come within its range before the next list build.
+    /// Empty otherwise.
+    pub near: Vec<u32>,
 }
 
 impl PairBatch {

@@ -20,10 +20,12 @@ pub struct ForceAccum {
     pub force: Vec<Vec3>,
     /// Torque on each particle, N m.
     pub torque: Vec<Vec3>,
-    /// Central force on i along the pair normal for each pair of the
-    /// neighbour batch's columns, N (positive: toward j). Central models (van der Waals,
-    /// capillary) add to it instead of scattering; the core scatters the sum
-    /// once per pair.
+    /// Central force on i for each pair of the neighbour batch's columns,
+    /// divided by the centre distance, N/m (positive: toward j). Central
+    /// models (van der Waals, capillary) add to it instead of scattering; the
+    /// core scatters the sum once per pair, times the separation x_j - x_i.
+    /// Divided by the distance because the models fold that division into
+    /// their own: the unit normal of every listed pair is never needed.
     pub radial: Vec<f64>,
     /// Power of the dashpots at this evaluation, W. The core integrates it
     /// over time with the quadrature its integrator implies.
@@ -135,6 +137,13 @@ pub trait PairModel: Send + Sync {
     /// of radius at most `r_max`. The Verlet radius must exceed it.
     /// Ignored for [`PairSource::Bonds`].
     fn range(&self, r_max: f64) -> f64;
+
+    /// Whether `accumulate` reads only the pairs of [`PairBatch::near`]
+    /// rather than every listed pair: worth it for a model whose range is
+    /// well inside the Verlet radius. Ignored for [`PairSource::Bonds`].
+    fn near_pairs(&self) -> bool {
+        false
+    }
 
     /// Values of per-pair history the model keeps (springs).
     fn history_len(&self) -> usize {

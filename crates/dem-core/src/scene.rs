@@ -94,6 +94,12 @@ pub struct Scene {
     /// Gap margin for the next candidate search, m: the skin right after a
     /// build, twice the skin otherwise (see `fill_batches`).
     candidate_margin: f64,
+    /// Per model: its range if it reads [`PairBatch::near`], and its list
+    /// (kept here while other models run).
+    near_range: Vec<Option<f64>>,
+    near: Vec<Vec<u32>>,
+    /// Whether `near` holds the pairs for the current list.
+    near_valid: bool,
 }
 
 impl Scene {
@@ -147,6 +153,12 @@ impl Scene {
             }
         }
         bonds.set_width(bond_width);
+        let near_range = models
+            .iter()
+            .map(|m| {
+                (m.source() == PairSource::Neighbours && m.near_pairs()).then(|| m.range(r_max))
+            })
+            .collect();
         let has_neighbor_models = models.iter().any(|m| m.source() == PairSource::Neighbours);
         let has_bond_models = models.iter().any(|m| m.source() == PairSource::Bonds);
         let state = SceneState {
@@ -161,7 +173,6 @@ impl Scene {
             forces_valid: false,
         };
         Ok(Self {
-            models,
             offsets,
             state,
             nb_batch: PairBatch::default(),
@@ -175,6 +186,10 @@ impl Scene {
             candidates: Vec::new(),
             candidates_valid: false,
             candidate_margin: 2.0 * (verlet_radius - max_range),
+            near: vec![Vec::new(); models.len()],
+            near_range,
+            near_valid: false,
+            models,
         })
     }
 
@@ -493,6 +508,7 @@ impl Scene {
     /// the positions are those the neighbour list was just built at.
     fn invalidate_candidates(&mut self, at_build: bool) {
         self.candidates_valid = false;
+        self.near_valid = false;
         let skin = self.state.neighbors.skin;
         self.candidate_margin = if at_build { skin } else { 2.0 * skin };
     }
@@ -528,15 +544,33 @@ impl Scene {
         // Geometry of every listed pair, as columns.
         let c = &mut self.nb_batch.cols;
         let len = c.ij.len();
-        for col in [&mut c.nx, &mut c.ny, &mut c.nz, &mut c.dist, &mut c.gap] {
+        for col in [&mut c.dx, &mut c.dy, &mut c.dz, &mut c.dist, &mut c.gap] {
             col.resize(len, 0.0);
         }
         let (ij, r_i, r_j) = (&c.ij[..], &c.r_i[..len], &c.r_j[..len]);
-        let (nx, ny, nz) = (&mut c.nx[..len], &mut c.ny[..len], &mut c.nz[..len]);
+        let (dx, dy, dz) = (&mut c.dx[..len], &mut c.dy[..len], &mut c.dz[..len]);
         let (dist, gap) = (&mut c.dist[..len], &mut c.gap[..len]);
-        crate::vectorized!(pair_geometry(pos, ij, r_i, r_j, [nx, ny, nz], dist, gap));
-        let (ij, nx, ny, nz) = (&c.ij[..], &c.nx[..len], &c.ny[..len], &c.nz[..len]);
+        crate::vectorized!(pair_geometry(pos, ij, r_i, r_j, [dx, dy, dz], dist, gap));
+        let (ij, dx, dy, dz) = (&c.ij[..], &c.dx[..len], &c.dy[..len], &c.dz[..len]);
         let (dist, gap) = (&c.dist[..len], &c.gap[..len]);
+        // Pairs that can come within a model's range before the next list
+        // build (by the argument for contact candidates below).
+        if !self.near_valid {
+            let margin = self.candidate_margin * (1.0 + 1e-9);
+            for (near, range) in self.near.iter_mut().zip(&self.near_range) {
+                near.clear();
+                if let Some(range) = range {
+                    near.resize(len + 1, 0);
+                    let mut m = 0;
+                    for (k, &d) in dist.iter().enumerate() {
+                        near[m] = k as u32;
+                        m += (d < range + margin) as usize;
+                    }
+                    near.truncate(m);
+                }
+            }
+            self.near_valid = true;
+        }
         // Records for the touching unbonded pairs; history created on
         // contact, and cleared (its spring energy dissipated) when the
         // contact is lost. Bonded pairs get none: the bonds act on them.
@@ -575,8 +609,9 @@ impl Scene {
             if g < hg && !bonded[k] {
                 let slot = hist.ensure(k);
                 let [i, j] = ij[k];
+                let inv = 1.0 / dist[k];
                 recs.push(PairGeom {
-                    n: crate::Vec3::new(nx[k], ny[k], nz[k]),
+                    n: crate::Vec3::new(dx[k] * inv, dy[k] * inv, dz[k] * inv),
                     dist: dist[k],
                     gap: g,
                     rest: 0.0,
@@ -611,6 +646,11 @@ impl Scene {
         for (k, m) in self.models.iter().enumerate() {
             self.accum.dissipated = 0.0;
             self.accum.power = 0.0;
+            // The near list is lent to the batch for this model's call only.
+            let near = self.near_range[k].is_some();
+            if near {
+                std::mem::swap(&mut self.nb_batch.near, &mut self.near[k]);
+            }
             let (batch, data, width) = match m.source() {
                 PairSource::Bonds => (
                     &self.bond_batch,
@@ -629,6 +669,9 @@ impl Scene {
                 offset: self.offsets[k],
             };
             m.accumulate(batch, p, hist, &mut self.accum, dt);
+            if near {
+                std::mem::swap(&mut self.nb_batch.near, &mut self.near[k]);
+            }
             let (p0, p1) = (self.state.last_power[k], self.accum.power);
             self.state.dissipated[k] += self.accum.dissipated
                 + dt * match rule {
@@ -643,7 +686,7 @@ impl Scene {
         let c = &self.nb_batch.cols;
         let len = c.ij.len();
         let (radial, force) = (&self.accum.radial[..len], &mut self.accum.force[..]);
-        let (nx, ny, nz) = (&c.nx[..len], &c.ny[..len], &c.nz[..len]);
+        let (dx, dy, dz) = (&c.dx[..len], &c.dy[..len], &c.dz[..len]);
         let ij = &c.ij[..len];
         let mut k = 0;
         while k < len {
@@ -651,7 +694,7 @@ impl Scene {
             let mut acc = crate::Vec3::zeros();
             while k < len && ij[k][0] == i {
                 let fr = radial[k];
-                let f = crate::Vec3::new(nx[k] * fr, ny[k] * fr, nz[k] * fr);
+                let f = crate::Vec3::new(dx[k] * fr, dy[k] * fr, dz[k] * fr);
                 acc += f;
                 force[ij[k][1] as usize] -= f;
                 k += 1;
@@ -760,39 +803,34 @@ fn check_bond_pairs(pairs: &[[u32; 2]], n: usize) -> Result<(), CoreError> {
     Ok(())
 }
 
-/// Normal, distance and gap of every listed pair `ij` into the columns `n`,
-/// `dist` and `gap`. The separations are gathered (indexed loads), then
-/// normalised in a loop that vectorises (packed square roots and divisions).
-/// The columns are separate arguments so that the compiler knows they do
-/// not overlap.
+/// Separation, distance and gap of every listed pair `ij` into the columns
+/// `d`, `dist` and `gap`. The separations are gathered (indexed loads); the
+/// square roots run in a loop of their own, which vectorises. The columns
+/// are separate arguments so that the compiler knows they do not overlap.
 #[inline(always)]
 fn pair_geometry(
     pos: &[crate::Vec3],
     ij: &[[u32; 2]],
     r_i: &[f64],
     r_j: &[f64],
-    n: [&mut [f64]; 3],
+    d: [&mut [f64]; 3],
     dist: &mut [f64],
     gap: &mut [f64],
 ) {
     let len = ij.len();
-    let [nx, ny, nz] = n;
-    let (nx, ny, nz) = (&mut nx[..len], &mut ny[..len], &mut nz[..len]);
+    let [dx, dy, dz] = d;
+    let (dx, dy, dz) = (&mut dx[..len], &mut dy[..len], &mut dz[..len]);
     let (r_i, r_j, dist, gap) = (&r_i[..len], &r_j[..len], &mut dist[..len], &mut gap[..len]);
     for k in 0..len {
         let [i, j] = ij[k];
         let d = pos[j as usize] - pos[i as usize];
-        nx[k] = d.x;
-        ny[k] = d.y;
-        nz[k] = d.z;
+        dx[k] = d.x;
+        dy[k] = d.y;
+        dz[k] = d.z;
         dist[k] = d.x * d.x + d.y * d.y + d.z * d.z;
     }
     for k in 0..len {
         let r = dist[k].sqrt();
-        let inv = 1.0 / r;
-        nx[k] *= inv;
-        ny[k] *= inv;
-        nz[k] *= inv;
         dist[k] = r;
         gap[k] = r - r_i[k] - r_j[k];
     }
