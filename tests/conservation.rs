@@ -758,3 +758,75 @@ fn contacts_are_found_at_the_first_overlapping_step_across_rebuilds_and_resume()
     );
     assert!(resumed.is_some());
 }
+
+/// Van der Waals reads only the pairs that can come within its range before
+/// the next list build. A pair approaching head-on from beyond that range,
+/// through displacement-triggered rebuilds, passing through each other (no
+/// contact law) and separating again, must feel exactly Hamaker's force at
+/// every step its gap is below the cutoff and none otherwise; so must a copy
+/// resumed between two builds (where the margin doubles).
+#[test]
+fn van_der_waals_acts_at_every_step_within_its_cutoff_across_rebuilds_and_resume() {
+    let vdw = VdwParams::default();
+    let make = |p: &Particles| {
+        let models: Vec<Box<dyn PairModel>> = vec![Box::new(Hamaker::new(vdw).unwrap())];
+        // Skin 0.5 nm: rebuilds every 500 steps at 100 m/s each way.
+        let verlet = 2.0 * R + vdw.cutoff_gap + 0.5e-9;
+        Scene::new(models, BondList::default(), verlet, 5000, p).unwrap()
+    };
+    // Offset sideways by 0.3 r, so that the centres never coincide.
+    let start = 2.0 * R + vdw.cutoff_gap + 2.95e-9;
+    let mut p = particles(
+        vec![Vec3::zeros(), Vec3::new(start, 0.3 * R, 0.0)],
+        vec![R, R],
+    );
+    p.vel[0] = Vec3::new(100.0, 0.0, 0.0);
+    p.vel[1] = Vec3::new(-100.0, 0.0, 0.0);
+    let mut sc = make(&p);
+    let mut vv = VelocityVerlet;
+    let check = |p: &Particles, what: &str| {
+        let d = p.pos[1] - p.pos[0];
+        let gap = d.norm() - 2.0 * R;
+        let want = if gap < vdw.cutoff_gap {
+            contact_models::kernels::hamaker_force(vdw.hamaker_particle, R, R, gap, vdw.h0)
+        } else {
+            0.0
+        };
+        // Along the centre line, toward j; one-division form: a few ulps.
+        let got = p.force[0].dot(&d.normalize());
+        assert!(
+            (got - want).abs() <= 1e-14 * want.abs(),
+            "{what}: gap {gap:e}: {got:e} vs {want:e}"
+        );
+        gap
+    };
+    let (mut inside, mut resumed) = (0, None);
+    for step in 0..90_000 {
+        if step == 8_300 {
+            let mut q = particles(p.pos.clone(), p.radius.clone());
+            (q.vel, q.omega) = (p.vel.clone(), p.omega.clone());
+            (q.force, q.torque) = (p.force.clone(), p.torque.clone());
+            let mut s2 = make(&q);
+            s2.restore(sc.state.clone(), &q).unwrap();
+            resumed = Some((q, s2));
+        }
+        vv.step(&mut p, &mut sc, DT).unwrap();
+        let gap = check(&p, &format!("step {step}"));
+        inside += usize::from(gap < vdw.cutoff_gap);
+        if let Some((q, s2)) = resumed.as_mut() {
+            vv.step(q, s2, DT).unwrap();
+            check(q, &format!("resumed, step {step}"));
+            assert_eq!(p.pos, q.pos, "resumed, step {step}");
+        }
+    }
+    let gap = (p.pos[1] - p.pos[0]).norm() - 2.0 * R;
+    assert!(
+        sc.state.neighbors.builds > 10,
+        "{} builds",
+        sc.state.neighbors.builds
+    );
+    assert!(
+        inside > 1000 && gap > vdw.cutoff_gap,
+        "the pair must pass through the cutoff and leave it ({inside}, {gap:e})"
+    );
+}
