@@ -283,15 +283,32 @@ impl Particles {
     }
 
     /// Advance orientations by the angular velocities over `dt`
-    /// (first-order quaternion update, renormalised; output only; nothing
-    /// when they are not tracked).
+    /// (first-order quaternion update, renormalised to within
+    /// (|w| dt / 2)^4; output only; nothing when they are not tracked).
     #[inline(always)]
     pub(crate) fn rotate_orientations(&mut self, dt: f64) {
+        let h = 0.5 * dt;
         for (q, w) in self.orient.iter_mut().zip(&self.omega) {
-            let qw = Quaternion::new(0.0, w.x, w.y, w.z) * q.quaternion();
-            let u = q.quaternion() + qw * (0.5 * dt);
-            // One division for the four components.
-            *q = UnitQuaternion::new_unchecked(u * (1.0 / u.norm()));
+            // u = q + (0, w) q dt/2 by components, (0, w)(s, v) = (-w.v,
+            // s w + w x v): the compiler packs this, not nalgebra's generic
+            // product.
+            let c = &q.as_ref().coords;
+            let (x, y, z, s) = (c[0], c[1], c[2], c[3]);
+            let us = s - (w.x * x + w.y * y + w.z * z) * h;
+            let ux = x + (s * w.x + (w.y * z - w.z * y)) * h;
+            let uy = y + (s * w.y + (w.z * x - w.x * z)) * h;
+            let uz = z + (s * w.z + (w.x * y - w.y * x)) * h;
+            // |u|^2 = 1 + e with e = (|w| dt / 2)^2, tiny: one Newton step
+            // for 1/|u|, (3 - |u|^2) / 2, normalises to within e^2 without a
+            // square root or a division (a rotation does not depend on the
+            // norm; the output needs it to stay 1).
+            let inv = 0.5 * (3.0 - (ux * ux + uy * uy + uz * uz + us * us));
+            *q = UnitQuaternion::new_unchecked(Quaternion::new(
+                us * inv,
+                ux * inv,
+                uy * inv,
+                uz * inv,
+            ));
         }
     }
 }
@@ -393,6 +410,10 @@ mod tests {
             p.rotate_orientations(dt);
         }
         let rv = p.orient[0].scaled_axis();
+        // The Newton renormalisation leaves |q| within 3 e^2 / 8 of 1 per
+        // step, e = (|w| dt / 2)^2 = 2.5e-7, without accumulating: 2.3e-14.
+        let norm = p.orient[0].as_ref().norm();
+        assert!((norm - 1.0).abs() < 5e-14, "|q| - 1 = {:e}", norm - 1.0);
         // Untracked: nothing to integrate, and tracking again starts from the identity.
         p.track_orientations(false);
         p.rotate_orientations(dt);
