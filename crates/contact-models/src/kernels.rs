@@ -254,7 +254,8 @@ pub fn hamaker_radial(a: f64, r1: f64, r2: f64, gap: f64, dist: f64, h0: f64) ->
     let q = (2.0 * r1 + g) * (2.0 * r2 + g);
     let rr = 2.0 * r1 * r2;
     let w = 1.0 / (p * q * dist);
-    -(a * (r1 + r2 + g) / 3.0) * (rr * w) * (2.0 - (p * p + q * q) * (w * dist))
+    // a / 3 is loop-invariant where this is inlined: no second division.
+    -(a / 3.0) * (r1 + r2 + g) * (rr * w) * (2.0 - (p * p + q * q) * (w * dist))
 }
 
 /// Potential consistent with [`hamaker_force`]: Eq. 18 above `h0`, its
