@@ -60,6 +60,30 @@ fn drift(p: &mut Particles, dt: f64) {
     p.rotate_orientations(dt);
 }
 
+/// Half kick, drift and the dashpots' predicted velocities in one pass over
+/// the particles (the same operations as [`kick`], [`drift`] and
+/// [`Particles::predict_damping_velocities`] in turn, so the same bits).
+#[inline(always)]
+fn kick_drift_predict(p: &mut Particles, h: f64, dt: f64) {
+    let n = p.len();
+    p.vel_damp.resize(n, crate::Vec3::zeros());
+    p.omega_damp.resize(n, crate::Vec3::zeros());
+    let (pos, vel, omega) = (&mut p.pos[..n], &mut p.vel[..n], &mut p.omega[..n]);
+    let (vel_damp, omega_damp) = (&mut p.vel_damp[..n], &mut p.omega_damp[..n]);
+    let (force, torque) = (&p.force[..n], &p.torque[..n]);
+    let (inv_mass, inv_inertia) = (&p.inv_mass[..n], &p.inv_inertia[..n]);
+    for i in 0..n {
+        let v = vel[i] + force[i] * (inv_mass[i] * h);
+        let w = omega[i] + torque[i] * (inv_inertia[i] * h);
+        pos[i] += v * dt;
+        vel_damp[i] = v + force[i] * (inv_mass[i] * h);
+        omega_damp[i] = w + torque[i] * (inv_inertia[i] * h);
+        vel[i] = v;
+        omega[i] = w;
+    }
+    p.rotate_orientations(dt);
+}
+
 /// Velocity Verlet (kick-drift-kick) for translation and rotation: second
 /// order, symplectic for conservative forces, energy error bounded by about
 /// (omega dt)^2 / 8 relative, no secular drift. Stable for omega dt < 2
@@ -89,11 +113,7 @@ impl Integrator for VelocityVerlet {
     }
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
         scene.ensure_forces(p);
-        crate::vectorized!({
-            kick(p, 0.5 * dt);
-            drift(p, dt);
-            p.predict_damping_velocities(0.5 * dt);
-        });
+        crate::vectorized!(kick_drift_predict(p, 0.5 * dt, dt));
         scene.compute_forces(p, dt, Quadrature::Trapezoid);
         crate::vectorized!(kick(p, 0.5 * dt));
         scene.state.step += 1;
