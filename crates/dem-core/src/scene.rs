@@ -525,8 +525,9 @@ impl Scene {
                     let (iu, ju) = (i as usize, j as usize);
                     let d = pos[ju] - pos[iu];
                     let dist = d.norm();
+                    // One division, not three (a Vec3 divides per component).
                     PairGeom {
-                        n: d / dist,
+                        n: d * (1.0 / dist),
                         dist,
                         gap: dist - rad[iu] - rad[ju],
                         rest,
