@@ -148,7 +148,9 @@ pub fn coulomb_spring(
     let m2 = f0.norm_squared();
     let slip = m2 > limit_static * limit_static;
     let f_slip = f0 * (limit_dynamic / m2.sqrt());
-    let xi_slip = (f_slip - rate * eta) / k;
+    // 1/k is loop-invariant where this is inlined: a product per component
+    // instead of a division.
+    let xi_slip = (f_slip - rate * eta) * (1.0 / k);
     if slip {
         (f_slip, xi_slip, true)
     } else {
@@ -169,7 +171,7 @@ pub fn coulomb_spring_scalar(
     let f0 = k * xi + eta * rate;
     let slip = f0.abs() > limit_static;
     let f = limit_dynamic.copysign(f0);
-    let xi_slip = (f - eta * rate) / k;
+    let xi_slip = (f - eta * rate) * (1.0 / k);
     if slip {
         (f, xi_slip, true)
     } else {
