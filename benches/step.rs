@@ -6,12 +6,18 @@
 //! compacted scene under each SIMD tier the CPU runs (group `tier`); and one
 //! neighbour-list build of each (group `list_build`).
 //!
+//! Every timed step starts from within 2,000 steps of the warmed-up state:
+//! the state is restored (untimed) every 2,000 steps. Otherwise the scene
+//! would keep restructuring over the millions of steps criterion runs, and a
+//! faster build, running more of them, would time a more compact state.
+//!
 //! Run: `cargo bench --bench step`. Results in docs/PERFORMANCE.md.
 
 use common::{build, compacted, tiled, Set};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dem_core::simd::{self, Tier};
-use dem_core::{Integrator, NeighborList, VelocityVerlet};
+use dem_core::{Integrator, NeighborList, Particles, Scene, VelocityVerlet};
+use std::time::{Duration, Instant};
 
 mod common;
 
@@ -36,9 +42,8 @@ fn bench_steps(c: &mut Criterion) {
         if copies >= 100 {
             g.sample_size(20);
         }
-        let mut vv = VelocityVerlet;
         g.bench_function(name, |b| {
-            b.iter(|| vv.step(&mut p, &mut sc, 5e-15).unwrap())
+            b.iter_custom(|iters| from_warm_state(&mut p, &mut sc, iters))
         });
         eprintln!(
             "{name}: N = {}, neighbour pairs = {}, bonds = {}, contacts = {}",
@@ -49,6 +54,29 @@ fn bench_steps(c: &mut Criterion) {
         );
     }
     g.finish();
+}
+
+/// Steps between restores of the warmed-up state.
+const CHUNK: u64 = 2000;
+
+/// Time `iters` velocity-Verlet steps of `p`, `sc`, restoring their state
+/// of entry (untimed) every [`CHUNK`] steps; leaves them as they entered.
+fn from_warm_state(p: &mut Particles, sc: &mut Scene, iters: u64) -> Duration {
+    let (p0, s0) = (p.clone(), sc.state.clone());
+    let mut vv = VelocityVerlet;
+    let (mut total, mut done) = (Duration::ZERO, 0);
+    while done < iters {
+        let m = CHUNK.min(iters - done);
+        let t = Instant::now();
+        for _ in 0..m {
+            vv.step(p, sc, 5e-15).unwrap();
+        }
+        total += t.elapsed();
+        done += m;
+        *p = p0.clone();
+        sc.restore(s0.clone(), p).unwrap();
+    }
+    total
 }
 
 /// One neighbour-list build (Verlet radius 70 nm) of the scenes above: the
@@ -89,9 +117,8 @@ fn bench_tiers(c: &mut Criterion) {
                 let (pos, rad) = tiled(1);
                 build(pos, rad, Set::Restructuring, 0.7)
             };
-            let mut vv = VelocityVerlet;
             g.bench_function(format!("{name}/{}", t.name()), |b| {
-                b.iter(|| vv.step(&mut p, &mut sc, 5e-15).unwrap())
+                b.iter_custom(|iters| from_warm_state(&mut p, &mut sc, iters))
             });
         }
     }
