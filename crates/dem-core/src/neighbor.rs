@@ -81,7 +81,8 @@ impl NeighborList {
     /// Rebuild from scratch by binning particles into cubic cells of side at
     /// least the Verlet radius. Each cell is paired with itself and its 13
     /// forward neighbours (half of the 27), so every pair is tested once; the
-    /// pairs found are then sorted by i and j (a counting sort by i).
+    /// pairs found are then put in (i, j) order by two stable counting sorts,
+    /// by j and then by i.
     pub fn build(&mut self, pos: &[Vec3]) {
         self.pairs.clear();
         self.built_at.clear();
@@ -182,8 +183,8 @@ impl NeighborList {
                         ranges[1] = span(row_id(y + 1, z));
                     }
                     if z + 1 < dims[2] {
-                        let ys_ = y.saturating_sub(1)..=(y + 1).min(dims[1] - 1);
-                        for (k, yy) in ys_.enumerate() {
+                        let rows = y.saturating_sub(1)..=(y + 1).min(dims[1] - 1);
+                        for (k, yy) in rows.enumerate() {
                             ranges[2 + k] = span(row_id(yy, z + 1));
                         }
                     }
