@@ -830,3 +830,69 @@ fn van_der_waals_acts_at_every_step_within_its_cutoff_across_rebuilds_and_resume
         "the pair must pass through the cutoff and leave it ({inside}, {gap:e})"
     );
 }
+
+/// The same for a cloud: 40 particles at a few hundred m/s through one
+/// another (van der Waals only, skin 0.5 nm, so the list is rebuilt by
+/// displacement every few dozen steps). At every step each particle's force
+/// equals Hamaker's over all pairs within the cutoff, summed directly, to
+/// round-off of the largest term (up to 39 terms of a few ulps each in
+/// either sum: 1e-13; the worst seen is 2e-15). A near-list margin of 0.3
+/// skins fails it (checked).
+#[test]
+fn van_der_waals_of_a_fast_cloud_matches_the_sum_over_all_pairs() {
+    use rand::{Rng, SeedableRng};
+    let vdw = VdwParams::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let side = 120e-9;
+    let pos: Vec<Vec3> = (0..40)
+        .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()) * side)
+        .collect();
+    let mut p = particles(pos, vec![R; 40]);
+    for v in p.vel.iter_mut() {
+        *v = Vec3::new(rng.random(), rng.random(), rng.random()).map(|c| 600.0 * (c - 0.5));
+    }
+    let models: Vec<Box<dyn PairModel>> = vec![Box::new(Hamaker::new(vdw).unwrap())];
+    let verlet = 2.0 * R + vdw.cutoff_gap + 0.5e-9;
+    let mut sc = Scene::new(models, BondList::default(), verlet, 5000, &p).unwrap();
+    let mut vv = VelocityVerlet;
+    let (mut within, mut worst) = (0usize, 0.0f64);
+    for step in 0..3000 {
+        vv.step(&mut p, &mut sc, DT).unwrap();
+        let mut want = vec![Vec3::zeros(); p.len()];
+        let mut scale: f64 = 0.0;
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let d = p.pos[j] - p.pos[i];
+                let gap = d.norm() - 2.0 * R;
+                if gap < vdw.cutoff_gap {
+                    let f = contact_models::kernels::hamaker_force(
+                        vdw.hamaker_particle,
+                        R,
+                        R,
+                        gap,
+                        vdw.h0,
+                    );
+                    want[i] += d.normalize() * f;
+                    want[j] -= d.normalize() * f;
+                    scale = scale.max(f);
+                    within += 1;
+                }
+            }
+        }
+        for (i, (got, want)) in p.force.iter().zip(&want).enumerate() {
+            let err = (got - want).norm();
+            worst = worst.max(err / scale.max(1e-30));
+            assert!(
+                err <= 1e-13 * scale,
+                "step {step}, particle {i}: {got:?} vs {want:?}"
+            );
+        }
+    }
+    assert!(
+        sc.state.neighbors.builds > 20,
+        "{} builds",
+        sc.state.neighbors.builds
+    );
+    assert!(within > 3000, "{within} pair-steps within the cutoff");
+    assert!(worst > 0.0);
+}
