@@ -5,6 +5,7 @@
 //! relative displacement the positions made, which keeps them consistent
 //! with the positions to the integrator's order.
 
+use crate::particles::advanced;
 use crate::scene::Quadrature;
 use crate::{Particles, Scene, StepError};
 
@@ -46,25 +47,17 @@ pub trait Integrator: Send + Sync {
 #[inline(always)]
 fn kick(p: &mut Particles, h: f64) {
     for i in 0..p.len() {
-        p.vel[i] += p.force[i] * (p.inv_mass[i] * h);
-        p.omega[i] += p.torque[i] * (p.inv_inertia[i] * h);
+        p.vel[i] = advanced(&p.vel[i], &p.force[i], p.inv_mass[i], h);
+        p.omega[i] = advanced(&p.omega[i], &p.torque[i], p.inv_inertia[i], h);
     }
 }
 
-/// Drift: x += v dt, orientation advanced by w dt (always inlined, as `kick`).
+/// Kick by `h`, drift by `dt` (positions and orientations), then the
+/// dashpots' velocities predicted `h_pred` ahead with the same accelerations
+/// ([`Particles::predict_damping_velocities`]), in one pass over the
+/// particles (always inlined, as `kick`).
 #[inline(always)]
-fn drift(p: &mut Particles, dt: f64) {
-    for (x, v) in p.pos.iter_mut().zip(&p.vel) {
-        *x += v * dt;
-    }
-    p.rotate_orientations(dt);
-}
-
-/// Half kick, drift and the dashpots' predicted velocities in one pass over
-/// the particles (the same operations as [`kick`], [`drift`] and
-/// [`Particles::predict_damping_velocities`] in turn, so the same bits).
-#[inline(always)]
-fn kick_drift_predict(p: &mut Particles, h: f64, dt: f64) {
+fn kick_drift_predict(p: &mut Particles, h: f64, dt: f64, h_pred: f64) {
     let n = p.len();
     p.vel_damp.resize(n, crate::Vec3::zeros());
     p.omega_damp.resize(n, crate::Vec3::zeros());
@@ -73,11 +66,11 @@ fn kick_drift_predict(p: &mut Particles, h: f64, dt: f64) {
     let (force, torque) = (&p.force[..n], &p.torque[..n]);
     let (inv_mass, inv_inertia) = (&p.inv_mass[..n], &p.inv_inertia[..n]);
     for i in 0..n {
-        let v = vel[i] + force[i] * (inv_mass[i] * h);
-        let w = omega[i] + torque[i] * (inv_inertia[i] * h);
+        let v = advanced(&vel[i], &force[i], inv_mass[i], h);
+        let w = advanced(&omega[i], &torque[i], inv_inertia[i], h);
         pos[i] += v * dt;
-        vel_damp[i] = v + force[i] * (inv_mass[i] * h);
-        omega_damp[i] = w + torque[i] * (inv_inertia[i] * h);
+        vel_damp[i] = advanced(&v, &force[i], inv_mass[i], h_pred);
+        omega_damp[i] = advanced(&w, &torque[i], inv_inertia[i], h_pred);
         vel[i] = v;
         omega[i] = w;
     }
@@ -113,7 +106,7 @@ impl Integrator for VelocityVerlet {
     }
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
         scene.ensure_forces(p);
-        crate::vectorized!(kick_drift_predict(p, 0.5 * dt, dt));
+        crate::vectorized!(kick_drift_predict(p, 0.5 * dt, dt, 0.5 * dt));
         scene.compute_forces(p, dt, Quadrature::Trapezoid);
         crate::vectorized!(kick(p, 0.5 * dt));
         scene.state.step += 1;
@@ -148,9 +141,7 @@ impl Integrator for SemiImplicitEuler {
     }
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
         scene.ensure_forces(p);
-        kick(p, dt);
-        drift(p, dt);
-        p.predict_damping_velocities(0.0);
+        kick_drift_predict(p, dt, dt, 0.0);
         scene.compute_forces(p, dt, Quadrature::Left);
         scene.state.step += 1;
         scene.state.time += dt;

@@ -190,8 +190,8 @@ impl Particles {
         self.vel_damp.resize(n, Vec3::zeros());
         self.omega_damp.resize(n, Vec3::zeros());
         for i in 0..n {
-            self.vel_damp[i] = self.vel[i] + self.force[i] * (self.inv_mass[i] * h);
-            self.omega_damp[i] = self.omega[i] + self.torque[i] * (self.inv_inertia[i] * h);
+            self.vel_damp[i] = advanced(&self.vel[i], &self.force[i], self.inv_mass[i], h);
+            self.omega_damp[i] = advanced(&self.omega[i], &self.torque[i], self.inv_inertia[i], h);
         }
     }
 
@@ -311,6 +311,14 @@ impl Particles {
             ));
         }
     }
+}
+
+/// A velocity `v` advanced by `h` with the force `f` on inverse mass
+/// `inv`, v + f (inv h) (or a spin, with torque and inverse inertia): the one
+/// expression of the kicks and of the dashpots' predicted velocities.
+#[inline(always)]
+pub(crate) fn advanced(v: &Vec3, f: &Vec3, inv: f64, h: f64) -> Vec3 {
+    v + f * (inv * h)
 }
 
 /// Finite centres and finite positive radii, particle by particle (the
