@@ -215,12 +215,21 @@ pub fn apply_pair(
     torque[j] += nt * a_j - nr - no;
 }
 
+/// The terms of Eq. 18 at surface gap `gap`: P = gap (2 r1 + 2 r2 + gap),
+/// Q = (2 r1 + gap)(2 r2 + gap) and 2 r1 r2.
+#[inline(always)]
+fn hamaker_terms(r1: f64, r2: f64, gap: f64) -> (f64, f64, f64) {
+    (
+        gap * (2.0 * r1 + 2.0 * r2 + gap),
+        (2.0 * r1 + gap) * (2.0 * r2 + gap),
+        2.0 * r1 * r2,
+    )
+}
+
 /// Hamaker sphere-sphere potential (Eq. 18) at surface gap `gap >= 0`, J.
 #[inline]
 pub fn hamaker_potential_raw(a: f64, r1: f64, r2: f64, gap: f64) -> f64 {
-    let p = gap * (2.0 * r1 + 2.0 * r2 + gap);
-    let q = (2.0 * r1 + gap) * (2.0 * r2 + gap);
-    let rr = 2.0 * r1 * r2;
+    let (p, q, rr) = hamaker_terms(r1, r2, gap);
     -a / 6.0 * (rr / p + rr / q + (p / q).ln())
 }
 
@@ -230,9 +239,7 @@ pub fn hamaker_potential_raw(a: f64, r1: f64, r2: f64, gap: f64) -> f64 {
 /// for equal radii this is the coefficient of n in Eq. 20 (the force on i, n from i to j).
 #[inline]
 pub fn hamaker_force_raw(a: f64, r1: f64, r2: f64, gap: f64) -> f64 {
-    let p = gap * (2.0 * r1 + 2.0 * r2 + gap);
-    let q = (2.0 * r1 + gap) * (2.0 * r2 + gap);
-    let rr = 2.0 * r1 * r2;
+    let (p, q, rr) = hamaker_terms(r1, r2, gap);
     let r = r1 + r2 + gap;
     let (ip, iq) = (1.0 / p, 1.0 / q);
     -(a * r / 3.0) * (ip - iq - rr * (ip * ip + iq * iq))
@@ -252,9 +259,7 @@ pub fn hamaker_force(a: f64, r1: f64, r2: f64, gap: f64, h0: f64) -> f64 {
 #[inline(always)]
 pub fn hamaker_radial(a: f64, r1: f64, r2: f64, gap: f64, dist: f64, h0: f64) -> f64 {
     let g = gap.max(h0);
-    let p = g * (2.0 * r1 + 2.0 * r2 + g);
-    let q = (2.0 * r1 + g) * (2.0 * r2 + g);
-    let rr = 2.0 * r1 * r2;
+    let (p, q, rr) = hamaker_terms(r1, r2, g);
     let w = 1.0 / (p * q * dist);
     // a / 3 is loop-invariant where this is inlined: no second division.
     -(a / 3.0) * (r1 + r2 + g) * (rr * w) * (2.0 - (p * p + q * q) * (w * dist))
@@ -439,11 +444,7 @@ mod tests {
                 let d = r1 + r2 + g;
                 let want = hamaker_force(a, r1, r2, g, h0) / d;
                 let got = hamaker_radial(a, r1, r2, g, d, h0);
-                let gs = g.max(h0);
-                let (p, q) = (
-                    gs * (2.0 * r1 + 2.0 * r2 + gs),
-                    (2.0 * r1 + gs) * (2.0 * r2 + gs),
-                );
+                let (p, q, _) = hamaker_terms(r1, r2, g.max(h0));
                 let s = (p * p + q * q) / (p * q);
                 let tol = 8.0 * f64::EPSILON * (1.0 + s / (2.0 - s).abs());
                 assert!(
