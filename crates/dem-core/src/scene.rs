@@ -559,15 +559,9 @@ impl Scene {
         if !self.near_valid {
             let margin = self.candidate_margin * (1.0 + 1e-9);
             for (near, range) in self.near.iter_mut().zip(&self.near_range) {
-                near.clear();
-                if let Some(range) = range {
-                    near.resize(len + 1, 0);
-                    let mut m = 0;
-                    for (k, &d) in dist.iter().enumerate() {
-                        near[m] = k as u32;
-                        m += (d < range + margin) as usize;
-                    }
-                    near.truncate(m);
+                match range {
+                    Some(range) => select_indices(near, len, |k| dist[k] < range + margin),
+                    None => near.clear(),
                 }
             }
             self.near_valid = true;
@@ -593,15 +587,10 @@ impl Scene {
         let cand = &mut self.candidates;
         if !self.candidates_valid {
             let lim = hg + self.candidate_margin * (1.0 + 1e-9);
-            cand.clear();
-            cand.resize(len + 1, 0);
             let slots = &hist.slot_of_pair[..len];
-            let mut m = 0;
-            for k in 0..len {
-                cand[m] = k as u32;
-                m += (((gap[k] < lim) & !bonded[k]) | (slots[k] != NONE)) as usize;
-            }
-            cand.truncate(m);
+            select_indices(cand, len, |k| {
+                ((gap[k] < lim) & !bonded[k]) | (slots[k] != NONE)
+            });
             self.candidates_valid = true;
         }
         for &k in cand.iter() {
@@ -790,6 +779,21 @@ impl Scene {
 
 /// Every bond joins two different particles among the `n` of the scene
 /// (the check of [`Scene::new`] and of [`Scene::restore`]).
+/// The indices k < `len` for which `keep(k)`, ascending, into `out`. Each
+/// index is written unconditionally and kept by advancing the count: no
+/// branch, which would mispredict at every kept index.
+#[inline(always)]
+fn select_indices(out: &mut Vec<u32>, len: usize, keep: impl Fn(usize) -> bool) {
+    out.clear();
+    out.resize(len + 1, 0);
+    let mut m = 0;
+    for k in 0..len {
+        out[m] = k as u32;
+        m += keep(k) as usize;
+    }
+    out.truncate(m);
+}
+
 fn check_bond_pairs(pairs: &[[u32; 2]], n: usize) -> Result<(), CoreError> {
     for (k, &[i, j]) in pairs.iter().enumerate() {
         if i == j || i as usize >= n || j as usize >= n {
