@@ -33,13 +33,13 @@ pub struct NeighborList {
 
 #[derive(Debug, Clone, Default, PartialEq)]
 struct CellScratch {
-    /// Cell of each particle, the start of each cell in `sorted`, and the
-    /// fill pointers while sorting into cells.
-    cell_of: Vec<u32>,
+    /// (cell, particle) of each particle, the start of each cell in
+    /// `sorted`, and the fill pointers of the counting sorts.
+    cell_of: Vec<[u32; 2]>,
     start: Vec<u32>,
     fill: Vec<u32>,
-    /// Particle indices in cell order, and their coordinates as columns.
-    sorted: Vec<u32>,
+    /// (cell, particle) in cell order, and the coordinates as columns.
+    sorted: Vec<[u32; 2]>,
     xs: Vec<f64>,
     ys: Vec<f64>,
     zs: Vec<f64>,
@@ -47,7 +47,7 @@ struct CellScratch {
     hits: Vec<u32>,
     /// Every pair found, as (lower, higher) index, before sorting.
     found: Vec<[u32; 2]>,
-    /// Counting-sort offsets, one per particle.
+    /// Run starts of the pairs' counting sorts, one per particle.
     row: Vec<u32>,
 }
 
@@ -122,36 +122,31 @@ impl NeighborList {
         let ncell = dims[0] * dims[1] * dims[2];
         let s = &mut self.scratch;
         s.cell_of.clear();
-        s.start.clear();
-        s.start.resize(ncell + 1, 0);
         let inv = 1.0 / side;
         let coord = |p: &Vec3| -> [usize; 3] {
             [0, 1, 2].map(|k| (((p[k] - lo[k]) * inv) as usize).min(dims[k] - 1))
         };
-        for p in pos {
+        for (i, p) in pos.iter().enumerate() {
             // Non-finite coordinates saturate to a cell here; their distances
             // are NaN or infinite below, so they pair with nothing.
             let c = coord(p);
             let id = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-            s.cell_of.push(id as u32);
-            s.start[id + 1] += 1;
+            s.cell_of.push([id as u32, i as u32]);
         }
-        for c in 0..ncell {
-            s.start[c + 1] += s.start[c];
-        }
-        s.fill.clear();
-        s.fill.extend_from_slice(&s.start[..ncell]);
-        s.sorted.clear();
-        s.sorted.resize(n, 0);
-        for (i, &c) in s.cell_of.iter().enumerate() {
-            let f = &mut s.fill[c as usize];
-            s.sorted[*f as usize] = i as u32;
-            *f += 1;
-        }
+        s.sorted.resize(n, [0, 0]);
+        let by_cell = |x: &[u32; 2]| x[0] as usize;
+        counting_sort(
+            &s.cell_of,
+            &mut s.sorted,
+            ncell,
+            by_cell,
+            &mut s.start,
+            &mut s.fill,
+        );
         for col in [&mut s.xs, &mut s.ys, &mut s.zs] {
             col.clear();
         }
-        for &i in &s.sorted {
+        for &[_, i] in &s.sorted {
             let p = &pos[i as usize];
             s.xs.push(p.x);
             s.ys.push(p.y);
@@ -206,12 +201,12 @@ impl NeighborList {
                             let mut h = 0;
                             for k in 0..bi.len() {
                                 let (dx, dy, dz) = (bx[k] - px, by[k] - py, bz[k] - pz);
-                                hits[h] = bi[k];
+                                hits[h] = bi[k][1];
                                 h += (dx * dx + dy * dy + dz * dz < rv2) as usize;
                             }
                             m += h;
                         }
-                        let i = sorted[a];
+                        let i = sorted[a][1];
                         s.found.extend(
                             s.hits[..m]
                                 .iter()
@@ -222,34 +217,44 @@ impl NeighborList {
             }
         }
         // Sorted by i, then j: two stable counting sorts, by j and then by i.
-        let found = s.found.len();
-        self.pairs.resize(found, [0, 0]);
-        for (key, from_found) in [(1, true), (0, false)] {
-            s.row.clear();
-            s.row.resize(n + 1, 0);
-            let (src, dst) = if from_found {
-                (&s.found[..], &mut self.pairs[..])
-            } else {
-                (&self.pairs[..], &mut s.found[..])
-            };
-            for pr in src {
-                s.row[pr[key] as usize + 1] += 1;
-            }
-            for i in 0..n {
-                s.row[i + 1] += s.row[i];
-            }
-            for &pr in src {
-                let f = &mut s.row[pr[key] as usize];
-                dst[*f as usize] = pr;
-                *f += 1;
-            }
-        }
+        self.pairs.resize(s.found.len(), [0, 0]);
+        let (by_j, by_i) = (|p: &[u32; 2]| p[1] as usize, |p: &[u32; 2]| p[0] as usize);
+        counting_sort(&s.found, &mut self.pairs, n, by_j, &mut s.row, &mut s.fill);
+        counting_sort(&self.pairs, &mut s.found, n, by_i, &mut s.row, &mut s.fill);
         std::mem::swap(&mut self.pairs, &mut s.found);
     }
 
     /// Count one more step since the build.
     pub fn tick(&mut self) {
         self.age = self.age.saturating_add(1);
+    }
+}
+
+/// Stable counting sort of `src` into `dst` (as long) by `key`, each below
+/// `nkeys`. `start` receives where each key's run begins in `dst` (`nkeys`
+/// + 1 entries); `fill` is scratch.
+fn counting_sort<T: Copy>(
+    src: &[T],
+    dst: &mut [T],
+    nkeys: usize,
+    key: impl Fn(&T) -> usize,
+    start: &mut Vec<u32>,
+    fill: &mut Vec<u32>,
+) {
+    start.clear();
+    start.resize(nkeys + 1, 0);
+    for x in src {
+        start[key(x) + 1] += 1;
+    }
+    for k in 0..nkeys {
+        start[k + 1] += start[k];
+    }
+    fill.clear();
+    fill.extend_from_slice(&start[..nkeys]);
+    for &x in src {
+        let f = &mut fill[key(&x)];
+        dst[*f as usize] = x;
+        *f += 1;
     }
 }
 
