@@ -896,3 +896,124 @@ fn van_der_waals_of_a_fast_cloud_matches_the_sum_over_all_pairs() {
     assert!(within > 3000, "{within} pair-steps within the cutoff");
     assert!(worst > 0.0);
 }
+
+/// The neighbour list reaches the models in blocks (`Scene::set_pair_block`):
+/// any block size gives the forces, torques, contacts and energies of one
+/// block. A jittered lattice of 343 spheres of unequal radii, some touching,
+/// some bonded, all moving and spinning, with the four models of the
+/// restructuring set (about 8,000 listed pairs): one block, blocks of 2048
+/// (the default), of 97 and of one pair, stepped side by side, with a bond
+/// broken and a resume in the blocked scenes on the way. Only the order of
+/// the sums differs, so the forces agree to round-off of the largest: a
+/// sum of some 100 terms reordered is off by up to 100 ulps of its largest
+/// term, 1e-14, and the trajectories, which share no state, drift apart from
+/// there (3.6e-14 at worst over the 300 steps). The bound is 1e-12. Contacts
+/// and history slots must agree exactly; a candidate search with block-local
+/// indices fails it (checked).
+#[test]
+fn neighbour_blocks_give_the_forces_of_one_block() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let side = 7;
+    let (mut pos, mut rad) = (Vec::new(), Vec::new());
+    for x in 0..side {
+        for y in 0..side {
+            for z in 0..side {
+                let jitter = Vec3::new(rng.random(), rng.random(), rng.random()).map(|c| c - 0.5);
+                pos.push((Vec3::new(x as f64, y as f64, z as f64) * 2.0 + jitter * 0.1) * R);
+                rad.push(R * (0.9 + 0.2 * rng.random::<f64>()));
+            }
+        }
+    }
+    let base = particles(pos, rad);
+    // Bonds between touching lattice neighbours along x, every other one.
+    let bonds: Vec<[u32; 2]> = (0..base.len() as u32 - 1)
+        .filter(|&i| {
+            let j = i as usize + 1;
+            i % 2 == 0
+                && (base.pos[j] - base.pos[i as usize]).norm()
+                    < base.radius[i as usize] + base.radius[j]
+        })
+        .map(|i| [i, i + 1])
+        .collect();
+    assert!(bonds.len() > 20, "{} bonds", bonds.len());
+    let models = || -> Vec<Box<dyn PairModel>> {
+        vec![
+            Box::new(ElasticBond::new(BondParams::default()).unwrap()),
+            Box::new(LudingFriction::new(FrictionParams::default()).unwrap()),
+            Box::new(Hamaker::new(VdwParams::default()).unwrap()),
+            Box::new(Capillary::new(CapillaryParams::default()).unwrap()),
+        ]
+    };
+    let mut vel = Vec::new();
+    for _ in 0..base.len() {
+        let v = Vec3::new(rng.random(), rng.random(), rng.random()).map(|c| 20.0 * (c - 0.5));
+        let w = Vec3::new(rng.random(), rng.random(), rng.random()).map(|c| 2e9 * (c - 0.5));
+        vel.push((v, w));
+    }
+    let mut runs: Vec<(Particles, Scene)> = [usize::MAX, 2048, 97, 1]
+        .iter()
+        .map(|&block| {
+            let mut p = base.clone();
+            for (k, &(v, w)) in vel.iter().enumerate() {
+                (p.vel[k], p.omega[k]) = (v, w);
+            }
+            let mut sc = scene(models(), &bonds, &p, 70e-9);
+            sc.set_pair_block(block);
+            (p, sc)
+        })
+        .collect();
+    let mut vv = VelocityVerlet;
+    let mut worst: f64 = 0.0;
+    for step in 0..300 {
+        for (k, (p, sc)) in runs.iter_mut().enumerate() {
+            if step == 100 {
+                sc.break_bond(3);
+            }
+            if k > 0 && step == 200 {
+                let st = sc.state.clone();
+                sc.restore(st, p).unwrap();
+            }
+            vv.step(p, sc, DT).unwrap();
+        }
+        let (first, rest) = runs.split_first_mut().unwrap();
+        let (p0, s0) = first;
+        let scale = p0.force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        let tscale = p0.torque.iter().map(|t| t.norm()).fold(0.0, f64::max);
+        let e0 = s0.energy(p0);
+        for (p, sc) in rest.iter_mut() {
+            for i in 0..p.len() {
+                let df = (p.force[i] - p0.force[i]).norm() / scale;
+                let dt = (p.torque[i] - p0.torque[i]).norm() / tscale;
+                worst = worst.max(df).max(dt);
+                assert!(
+                    df <= 1e-12 && dt <= 1e-12,
+                    "block {}, step {step}, particle {i}: {df:e}, {dt:e}",
+                    sc.pair_block()
+                );
+            }
+            assert_eq!(sc.contact_count(), s0.contact_count(), "step {step}");
+            assert_eq!(
+                sc.state.history.slot_of_pair, s0.state.history.slot_of_pair,
+                "step {step}"
+            );
+            let e = sc.energy(p);
+            for ((name, a), (_, b)) in e.stored.iter().zip(&e0.stored) {
+                assert!(
+                    (a - b).abs() <= 1e-12 * e0.mechanical().abs().max(b.abs()),
+                    "{name}: {a:e} vs {b:e}"
+                );
+            }
+        }
+    }
+    let (p0, s0) = &runs[0];
+    let pairs = s0.state.neighbors.pairs.len();
+    eprintln!(
+        "worst {worst:e}, pairs {pairs}, contacts {}, builds {}",
+        s0.contact_count(),
+        s0.state.neighbors.builds
+    );
+    assert!(pairs > 4 * 2048, "{pairs} listed pairs");
+    assert!(s0.contact_count() > 100 && s0.state.neighbors.builds > 10);
+    assert!(p0.len() == 343);
+}

@@ -92,7 +92,7 @@ impl PairModel for Capillary {
         _dt: f64,
     ) {
         let (psi, kappa, dc, range) = (self.p.psi, self.p.kappa, self.p.d_cutoff, self.range);
-        let (dist, radial) = (&b.cols.dist[..], &mut out.radial[..]);
+        let (dist, radial) = (b.cols.dist, &mut out.radial[..]);
         dem_core::vectorized!(add_forces(psi, kappa, dc, range, dist, radial))
     }
 

@@ -303,7 +303,7 @@ impl PairModel for LudingFriction {
     fn stored_energy(&self, b: &PairBatch, _p: &Particles, hist: HistoryRef<'_>) -> f64 {
         let c = &self.p;
         let mut e_sum = 0.0;
-        for g in &b.pairs {
+        for g in b.pairs {
             if !is_contact(g) {
                 continue;
             }

@@ -5,8 +5,20 @@
 //! columns parallel to the neighbour list, which their loops vectorise over.
 //! Contact laws (friction, bonds) act on the few pairs that touch and read
 //! every field of a pair together: they get one record per pair.
+//!
+//! The neighbour list reaches the models in blocks of consecutive pairs (at
+//! most [`PAIR_BLOCK`] by default), each model called once per block, so that a block's
+//! columns stay in cache from the geometry through every model to the
+//! scatter. A list that fits one block (up to a few hundred particles) is
+//! one call per model per step.
 
 use crate::Vec3;
+
+/// Most listed pairs per neighbour batch, by default
+/// ([`crate::Scene::set_pair_block`]). A block's columns, records and lists
+/// take about 80 bytes per pair, 160 kB in all: they stay in a second-level
+/// cache of 256 kB or more, with room for the particles they touch.
+pub const PAIR_BLOCK: usize = 2048;
 
 /// Geometry of one pair. `n` points from i to j; `gap` is the surface
 /// separation (negative when overlapping).
@@ -30,33 +42,32 @@ pub struct PairGeom {
     pub bonded: bool,
 }
 
-/// Every listed neighbour pair as columns, index k for the k-th pair of the
-/// neighbour list, beyond the models' ranges too (each model applies its own
-/// range). `ij`, `r_i`, `r_j` are refreshed at each list rebuild (radii are
-/// constant during a scene), the rest every step.
-#[derive(Debug, Clone, Default)]
-pub struct PairColumns {
+/// The listed neighbour pairs of one block as columns, index k for the k-th
+/// pair of the block, beyond the models' ranges too (each model applies its
+/// own range).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PairColumns<'a> {
     /// The two particles of each pair (i < j).
-    pub ij: Vec<[u32; 2]>,
+    pub ij: &'a [[u32; 2]],
     /// Radius of i, m.
-    pub r_i: Vec<f64>,
+    pub r_i: &'a [f64],
     /// Radius of j, m.
-    pub r_j: Vec<f64>,
+    pub r_j: &'a [f64],
     /// Separation x_j - x_i, x component, m. Not normalised: the central
     /// forces are scattered along it (see [`crate::ForceAccum::radial`]),
     /// which saves a division per pair.
-    pub dx: Vec<f64>,
+    pub dx: &'a [f64],
     /// Separation, y component, m.
-    pub dy: Vec<f64>,
+    pub dy: &'a [f64],
     /// Separation, z component, m.
-    pub dz: Vec<f64>,
+    pub dz: &'a [f64],
     /// Centre distance, m.
-    pub dist: Vec<f64>,
+    pub dist: &'a [f64],
     /// Surface gap, m.
-    pub gap: Vec<f64>,
+    pub gap: &'a [f64],
 }
 
-impl PairColumns {
+impl PairColumns<'_> {
     /// Number of pairs.
     pub fn len(&self) -> usize {
         self.ij.len()
@@ -68,24 +79,24 @@ impl PairColumns {
     }
 }
 
-/// Pairs that some model may act on this step, with their geometry.
-#[derive(Debug, Clone, Default)]
-pub struct PairBatch {
+/// Pairs that some model may act on, with their geometry: the bonds, or one
+/// block of the neighbour list.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PairBatch<'a> {
     /// Records of the pairs contact laws act on. Neighbour batch: the
-    /// unbonded listed pairs whose gap is below the scene's history gap
-    /// (touching pairs; a bond acts through the bond batch instead). Bond
-    /// batch: every bond.
-    pub pairs: Vec<PairGeom>,
-    /// Neighbour batch: every listed pair as columns (empty for bonds).
-    pub cols: PairColumns,
-    /// Neighbour batch, while a model whose [`crate::PairModel::near_pairs`]
-    /// is true is called: the indices into `cols`, ascending, of the listed
-    /// pairs that can come within its range before the next list build.
-    /// Empty otherwise.
-    pub near: Vec<u32>,
+    /// unbonded pairs of the block whose gap is below the scene's history
+    /// gap (touching pairs; a bond acts through the bond batch instead).
+    /// Bond batch: every bond.
+    pub pairs: &'a [PairGeom],
+    /// Neighbour batch: the block's pairs as columns (empty for bonds).
+    pub cols: PairColumns<'a>,
+    /// Neighbour batch, when the model's [`crate::PairModel::near_pairs`] is
+    /// true: the indices into `cols`, ascending, of the block's pairs that can
+    /// come within its range before the next list build. Empty otherwise.
+    pub near: &'a [u32],
 }
 
-impl PairBatch {
+impl PairBatch<'_> {
     /// Number of records.
     pub fn len(&self) -> usize {
         self.pairs.len()

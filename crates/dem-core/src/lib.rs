@@ -3,9 +3,10 @@
 //! lists, the force-model traits and the time integrators.
 //!
 //! A [`Scene`] composes force models as trait objects (`Vec<Box<dyn PairModel>>`).
-//! Each step the core computes the shared pair geometry once into a
-//! [`PairBatch`] and calls every model once over the whole batch; a scene pays
-//! only for the models it holds.
+//! Each step the core computes the shared pair geometry once into
+//! [`PairBatch`]es and calls every model once per batch: the bonds, and each
+//! block of the neighbour list (one block up to [`batch::PAIR_BLOCK`] listed
+//! pairs); a scene pays only for the models it holds.
 #![warn(missing_docs)]
 
 pub mod batch;

@@ -20,7 +20,8 @@ pub struct ForceAccum {
     pub force: Vec<Vec3>,
     /// Torque on each particle, N m.
     pub torque: Vec<Vec3>,
-    /// Central force on i for each pair of the neighbour batch's columns,
+    /// Central force on i for each pair of the neighbour batch's columns (the
+    /// current block),
     /// divided by the centre distance, N/m (positive: toward j). Central
     /// models (van der Waals, capillary) add to it instead of scattering; the
     /// core scatters the sum once per pair, times the separation x_j - x_i.
@@ -177,16 +178,19 @@ pub trait PairModel: Send + Sync {
     /// Add this model's forces and torques for every applicable pair of
     /// `batch` into `out`, advancing its springs by their rates times `dt`
     /// (`dt = 0` evaluates without advancing); add the dashpot power to
-    /// `out.power` and energy lost in slip events to `out.dissipated`.
+    /// `out.power` and energy lost in slip events to `out.dissipated`. A
+    /// neighbour model is called once per block of the neighbour list, each
+    /// listed pair in one block: the calls' contributions add up.
     fn accumulate(
         &self,
-        batch: &PairBatch,
+        batch: &PairBatch<'_>,
         p: &Particles,
         hist: HistoryMut<'_>,
         out: &mut ForceAccum,
         dt: f64,
     );
 
-    /// Energy stored by the model over `batch` at the current state, J.
-    fn stored_energy(&self, batch: &PairBatch, p: &Particles, hist: HistoryRef<'_>) -> f64;
+    /// Energy stored by the model over `batch` at the current state, J
+    /// (for a neighbour model, summed over the blocks by the scene).
+    fn stored_energy(&self, batch: &PairBatch<'_>, p: &Particles, hist: HistoryRef<'_>) -> f64;
 }

@@ -1,5 +1,6 @@
 //! A scene: the composed force models and the interaction state they share.
 
+use crate::batch::{PairColumns, PAIR_BLOCK};
 use crate::history::NONE;
 use crate::model::{HistoryMut, HistoryRef, Stiffness};
 use crate::{
@@ -69,35 +70,46 @@ impl EnergyReport {
 }
 
 /// Composed force models over a particle set. Holds only the models the
-/// scene needs: each costs one virtual call per step over its batch.
+/// scene needs: each costs one virtual call per step over each of its
+/// batches (the bonds, or each block of the neighbour list).
 pub struct Scene {
     models: Vec<Box<dyn PairModel>>,
     /// Offset of each model inside a history record (its source's record).
     offsets: Vec<usize>,
     /// The evolving interaction state.
     pub state: SceneState,
-    nb_batch: PairBatch,
-    bond_batch: PairBatch,
+    /// Records of the bonds: the bond batch.
+    bond_recs: Vec<PairGeom>,
+    /// Storage behind the neighbour batches.
+    store: PairStore,
+    /// Most listed pairs per neighbour batch.
+    pair_block: usize,
     accum: ForceAccum,
+    /// Per model: (slip losses, dashpot power) summed over its batches this step.
+    sums: Vec<(f64, f64)>,
     /// Largest centre-distance range over neighbour models, m.
     max_range: f64,
     /// Gap below which unbonded neighbour pairs keep history (if any model does).
     history_gap: Option<f64>,
     has_neighbor_models: bool,
     has_bond_models: bool,
-    /// Whether `nb_batch.cols` holds the pairs and radii of the current list.
+    /// Whether `store` holds the pairs and radii of the current list.
     columns_valid: bool,
     /// Listed pairs that may touch before the next list build.
     candidates: Vec<u32>,
+    /// Where each block's candidates start in `candidates` (and the end).
+    cand_starts: Vec<usize>,
     /// Whether `candidates` holds the pairs for the current list.
     candidates_valid: bool,
     /// Gap margin for the next candidate search, m: the skin right after a
     /// build, twice the skin otherwise (see `fill_batches`).
     candidate_margin: f64,
-    /// Per model: its range if it reads [`PairBatch::near`], and its list
-    /// (kept here while other models run).
+    /// Per model: its range if it reads [`PairBatch::near`], and its list,
+    /// block by block, of indices within the block.
     near_range: Vec<Option<f64>>,
     near: Vec<Vec<u32>>,
+    /// Per model: where each block's part of `near` starts (and the end).
+    near_starts: Vec<Vec<usize>>,
     /// Whether `near` holds the pairs for the current list.
     near_valid: bool,
 }
@@ -175,18 +187,22 @@ impl Scene {
         Ok(Self {
             offsets,
             state,
-            nb_batch: PairBatch::default(),
-            bond_batch: PairBatch::default(),
+            bond_recs: Vec::new(),
+            store: PairStore::default(),
+            pair_block: PAIR_BLOCK,
             accum: ForceAccum::new(p.len()),
+            sums: vec![(0.0, 0.0); models.len()],
             max_range,
             history_gap,
             has_neighbor_models,
             has_bond_models,
             columns_valid: false,
             candidates: Vec::new(),
+            cand_starts: Vec::new(),
             candidates_valid: false,
             candidate_margin: 2.0 * (verlet_radius - max_range),
             near: vec![Vec::new(); models.len()],
+            near_starts: vec![Vec::new(); models.len()],
             near_range,
             near_valid: false,
             models,
@@ -196,6 +212,20 @@ impl Scene {
     /// The composed models.
     pub fn models(&self) -> &[Box<dyn PairModel>] {
         &self.models
+    }
+
+    /// Most listed pairs per neighbour batch (default [`PAIR_BLOCK`]).
+    pub fn pair_block(&self) -> usize {
+        self.pair_block
+    }
+
+    /// Hand the neighbour list to the models in blocks of at most `pairs`
+    /// (at least 1): a smaller block for a smaller cache. Forces agree with
+    /// those of any other block size to round-off (the summation order
+    /// differs).
+    pub fn set_pair_block(&mut self, pairs: usize) {
+        self.pair_block = pairs.max(1);
+        self.invalidate_candidates(false);
     }
 
     /// Replace the evolving state (resume from a checkpoint) over the
@@ -339,11 +369,14 @@ impl Scene {
         Ok(())
     }
 
-    /// Remove bond `k` (neck fracture); the pair interacts as a contact from now on.
+    /// Remove bond `k` (neck fracture); the pair interacts as a contact from
+    /// now on. The forces held are no longer those of the state: the next
+    /// step (or [`Scene::energy`]) computes them again.
     pub fn break_bond(&mut self, k: usize) {
         self.state.bonds.remove(k);
         self.refresh_bonded_flags();
         self.invalidate_candidates(false);
+        self.state.forces_valid = false;
     }
 
     /// Largest neighbour-model range (centre distance), m.
@@ -489,9 +522,9 @@ impl Scene {
     }
 
     /// Copy the pair indices and radii of the current neighbour list into
-    /// the batch columns (after a rebuild or a restore).
+    /// the store (after a rebuild or a restore).
     fn refresh_columns(&mut self, p: &Particles) {
-        let c = &mut self.nb_batch.cols;
+        let c = &mut self.store;
         let pairs = &self.state.neighbors.pairs;
         c.ij.clear();
         c.ij.extend_from_slice(pairs);
@@ -513,15 +546,22 @@ impl Scene {
         self.candidate_margin = if at_build { skin } else { 2.0 * skin };
     }
 
-    fn fill_batches(&mut self, p: &Particles) {
-        let pos = &p.pos[..];
-        let rad = &p.radius[..];
-        if self.has_bond_models {
-            let b = &mut self.bond_batch.pairs;
-            b.clear();
-            let bonds = &self.state.bonds;
-            b.extend(bonds.pairs.iter().zip(&bonds.rest).enumerate().map(
-                |(k, (&[i, j], &rest))| {
+    /// The bond batch's records at the current positions.
+    fn fill_bonds(&mut self, p: &Particles) {
+        let b = &mut self.bond_recs;
+        b.clear();
+        if !self.has_bond_models {
+            return;
+        }
+        let (pos, rad) = (&p.pos[..], &p.radius[..]);
+        let bonds = &self.state.bonds;
+        b.extend(
+            bonds
+                .pairs
+                .iter()
+                .zip(&bonds.rest)
+                .enumerate()
+                .map(|(k, (&[i, j], &rest))| {
                     let (iu, ju) = (i as usize, j as usize);
                     let d = pos[ju] - pos[iu];
                     let dist = d.norm();
@@ -536,47 +576,71 @@ impl Scene {
                         slot: k as u32,
                         bonded: true,
                     }
-                },
-            ));
+                }),
+        );
+    }
+
+    /// The geometry and records of block `b` of the neighbour list into the
+    /// store at the current positions; returns the block's pair range. The
+    /// blocks are filled in order at each evaluation: the near lists and
+    /// the contact candidates, when due, are searched block by block.
+    // Inlined: as a call of its own, the compacted scene's step took 3 to
+    // 4 % longer (minima of interleaved `profile_step` runs).
+    #[inline(always)]
+    fn fill_block(&mut self, p: &Particles, b: usize) -> (usize, usize) {
+        let (len, pb) = (self.store.ij.len(), self.pair_block);
+        let (b0, b1) = block_range(len, pb, b);
+        let last = b + 1 == block_count(len, pb);
+        let m = b1 - b0;
+        let PairStore {
+            ij,
+            r_i,
+            r_j,
+            dx,
+            dy,
+            dz,
+            dist,
+            gap,
+            records,
+        } = &mut self.store;
+        // Geometry of every pair of the block, as columns.
+        for col in [&mut *dx, &mut *dy, &mut *dz, &mut *dist, &mut *gap] {
+            col.resize(m, 0.0);
         }
-        if !self.has_neighbor_models {
-            return;
-        }
-        // Geometry of every listed pair, as columns.
-        let c = &mut self.nb_batch.cols;
-        let len = c.ij.len();
-        for col in [&mut c.dx, &mut c.dy, &mut c.dz, &mut c.dist, &mut c.gap] {
-            col.resize(len, 0.0);
-        }
-        let (ij, r_i, r_j) = (&c.ij[..], &c.r_i[..len], &c.r_j[..len]);
-        let (dx, dy, dz) = (&mut c.dx[..len], &mut c.dy[..len], &mut c.dz[..len]);
-        let (dist, gap) = (&mut c.dist[..len], &mut c.gap[..len]);
+        let pos = &p.pos[..];
+        let (ij, r_i, r_j) = (&ij[b0..b1], &r_i[b0..b1], &r_j[b0..b1]);
+        let (dx, dy, dz) = (&mut dx[..m], &mut dy[..m], &mut dz[..m]);
+        let (dist, gap) = (&mut dist[..m], &mut gap[..m]);
         crate::vectorized!(pair_geometry(pos, ij, r_i, r_j, [dx, dy, dz], dist, gap));
-        let (ij, dx, dy, dz) = (&c.ij[..], &c.dx[..len], &c.dy[..len], &c.dz[..len]);
-        let (dist, gap) = (&c.dist[..len], &c.gap[..len]);
+        let (dx, dy, dz, dist, gap) = (&dx[..], &dy[..], &dz[..], &dist[..], &gap[..]);
         // Pairs that can come within a model's range before the next list
         // build (by the argument for contact candidates below).
         if !self.near_valid {
             let margin = self.candidate_margin * (1.0 + 1e-9);
-            for (near, range) in self.near.iter_mut().zip(&self.near_range) {
-                match range {
-                    Some(range) => select_indices(near, len, |k| dist[k] < range + margin),
-                    None => near.clear(),
+            let lists = self.near.iter_mut().zip(&mut self.near_starts);
+            for ((near, starts), range) in lists.zip(&self.near_range) {
+                if b == 0 {
+                    near.clear();
+                    starts.clear();
+                    starts.push(0);
                 }
+                if let Some(range) = range {
+                    select_indices(near, 0, m, |k| dist[k] < range + margin);
+                }
+                starts.push(near.len());
             }
-            self.near_valid = true;
+            self.near_valid = last;
         }
         // Records for the touching unbonded pairs; history created on
         // contact, and cleared (its spring energy dissipated) when the
         // contact is lost. Bonded pairs get none: the bonds act on them.
-        let recs = &mut self.nb_batch.pairs;
-        recs.clear();
+        records.clear();
         let Some(hg) = self.history_gap else {
-            return;
+            return (b0, b1);
         };
         let st = &mut self.state;
         let hist = &mut st.history;
-        let bonded = &st.pair_bonded[..len];
+        let bonded = &st.pair_bonded[b0..b1];
         // Pairs that can touch before the next list build: no particle moves
         // more than half the skin from where the list was built, so from the
         // build on no gap changes by more than the skin (by twice the skin
@@ -586,23 +650,29 @@ impl Scene {
         // its pair a candidate (`break_bond` searches again).
         let cand = &mut self.candidates;
         if !self.candidates_valid {
+            if b == 0 {
+                cand.clear();
+                self.cand_starts.clear();
+                self.cand_starts.push(0);
+            }
             let lim = hg + self.candidate_margin * (1.0 + 1e-9);
-            let slots = &hist.slot_of_pair[..len];
-            select_indices(cand, len, |k| {
+            let slots = &hist.slot_of_pair[b0..b1];
+            select_indices(cand, b0, m, |k| {
                 ((gap[k] < lim) & !bonded[k]) | (slots[k] != NONE)
             });
-            self.candidates_valid = true;
+            self.cand_starts.push(cand.len());
+            self.candidates_valid = last;
         }
-        for &k in cand.iter() {
-            let k = k as usize;
-            let g = gap[k];
-            if g < hg && !bonded[k] {
+        for &k in &cand[self.cand_starts[b]..self.cand_starts[b + 1]] {
+            let (k, l) = (k as usize, k as usize - b0);
+            let g = gap[l];
+            if g < hg && !bonded[l] {
                 let slot = hist.ensure(k);
-                let [i, j] = ij[k];
-                let inv = 1.0 / dist[k];
-                recs.push(PairGeom {
-                    n: crate::Vec3::new(dx[k] * inv, dy[k] * inv, dz[k] * inv),
-                    dist: dist[k],
+                let [i, j] = ij[l];
+                let inv = 1.0 / dist[l];
+                records.push(PairGeom {
+                    n: crate::Vec3::new(dx[l] * inv, dy[l] * inv, dz[l] * inv),
+                    dist: dist[l],
                     gap: g,
                     rest: 0.0,
                     i,
@@ -622,6 +692,7 @@ impl Scene {
                 hist.clear(k);
             }
         }
+        (b0, b1)
     }
 
     /// Evaluate all models at the current state into `p.force`/`p.torque`,
@@ -629,67 +700,69 @@ impl Scene {
     /// dashpot work of the step by `rule`. Rebuilds the neighbour list when needed.
     pub fn compute_forces(&mut self, p: &mut Particles, dt: f64, rule: Quadrature) {
         self.maybe_rebuild(p);
-        self.fill_batches(p);
+        self.fill_bonds(p);
         self.accum.reset(p.len());
-        self.accum.radial.clear();
-        self.accum.radial.resize(self.nb_batch.cols.len(), 0.0);
+        self.sums.clear();
+        self.sums.resize(self.models.len(), (0.0, 0.0));
+        // The bond models over all bonds, then the neighbour models block by
+        // block, each block's central forces scattered once.
         for (k, m) in self.models.iter().enumerate() {
-            self.accum.dissipated = 0.0;
-            self.accum.power = 0.0;
-            // The near list is lent to the batch for this model's call only.
-            let near = self.near_range[k].is_some();
-            if near {
-                std::mem::swap(&mut self.nb_batch.near, &mut self.near[k]);
+            if m.source() != PairSource::Bonds {
+                continue;
             }
-            let (batch, data, width) = match m.source() {
-                PairSource::Bonds => (
-                    &self.bond_batch,
-                    &mut self.state.bonds.history[..],
-                    self.state.bonds.width,
-                ),
-                PairSource::Neighbours => (
-                    &self.nb_batch,
-                    &mut self.state.history.data[..],
-                    self.state.history.width,
-                ),
+            let batch = PairBatch {
+                pairs: &self.bond_recs,
+                ..PairBatch::default()
             };
             let hist = HistoryMut {
-                data,
-                width,
+                data: &mut self.state.bonds.history[..],
+                width: self.state.bonds.width,
                 offset: self.offsets[k],
             };
-            m.accumulate(batch, p, hist, &mut self.accum, dt);
-            if near {
-                std::mem::swap(&mut self.nb_batch.near, &mut self.near[k]);
+            (self.accum.dissipated, self.accum.power) = (0.0, 0.0);
+            m.accumulate(&batch, p, hist, &mut self.accum, dt);
+            self.sums[k] = (self.accum.dissipated, self.accum.power);
+        }
+        if self.has_neighbor_models {
+            for b in 0..block_count(self.store.ij.len(), self.pair_block) {
+                let (b0, b1) = self.fill_block(p, b);
+                self.accum.radial.clear();
+                self.accum.radial.resize(b1 - b0, 0.0);
+                for (k, m) in self.models.iter().enumerate() {
+                    if m.source() != PairSource::Neighbours {
+                        continue;
+                    }
+                    let near = &self.near[k][self.near_starts[k][b]..self.near_starts[k][b + 1]];
+                    let hist = HistoryMut {
+                        data: &mut self.state.history.data[..],
+                        width: self.state.history.width,
+                        offset: self.offsets[k],
+                    };
+                    (self.accum.dissipated, self.accum.power) = (0.0, 0.0);
+                    m.accumulate(
+                        &self.store.batch(b0, b1, near),
+                        p,
+                        hist,
+                        &mut self.accum,
+                        dt,
+                    );
+                    self.sums[k].0 += self.accum.dissipated;
+                    self.sums[k].1 += self.accum.power;
+                }
+                let s = &self.store;
+                let m = b1 - b0;
+                let d = [&s.dx[..m], &s.dy[..m], &s.dz[..m]];
+                scatter_central(&s.ij[b0..b1], &self.accum.radial, d, &mut self.accum.force);
             }
-            let (p0, p1) = (self.state.last_power[k], self.accum.power);
-            self.state.dissipated[k] += self.accum.dissipated
+        }
+        for (k, &(loss, p1)) in self.sums.iter().enumerate() {
+            let p0 = self.state.last_power[k];
+            self.state.dissipated[k] += loss
                 + dt * match rule {
                     Quadrature::Trapezoid => 0.5 * (p0 + p1),
                     Quadrature::Left => p0,
                 };
             self.state.last_power[k] = p1;
-        }
-        // One scatter of the summed central forces. The list is sorted by i:
-        // i's share of a run of pairs is summed in registers, so that its
-        // updates do not wait on each other through memory.
-        let c = &self.nb_batch.cols;
-        let len = c.ij.len();
-        let (radial, force) = (&self.accum.radial[..len], &mut self.accum.force[..]);
-        let (dx, dy, dz) = (&c.dx[..len], &c.dy[..len], &c.dz[..len]);
-        let ij = &c.ij[..len];
-        let mut k = 0;
-        while k < len {
-            let i = ij[k][0];
-            let mut acc = crate::Vec3::zeros();
-            while k < len && ij[k][0] == i {
-                let fr = radial[k];
-                let f = crate::Vec3::new(dx[k] * fr, dy[k] * fr, dz[k] * fr);
-                acc += f;
-                force[ij[k][1] as usize] -= f;
-                k += 1;
-            }
-            force[i as usize] += acc;
         }
         std::mem::swap(&mut p.force, &mut self.accum.force);
         std::mem::swap(&mut p.torque, &mut self.accum.torque);
@@ -709,33 +782,47 @@ impl Scene {
     /// [`Scene::ensure_forces`]).
     pub fn energy(&mut self, p: &mut Particles) -> EnergyReport {
         self.ensure_forces(p);
-        let mut stored = Vec::with_capacity(self.models.len());
+        let mut stored = vec![0.0; self.models.len()];
         for (k, m) in self.models.iter().enumerate() {
-            let (batch, data, width) = match m.source() {
-                PairSource::Bonds => (
-                    &self.bond_batch,
-                    &self.state.bonds.history[..],
-                    self.state.bonds.width,
-                ),
-                PairSource::Neighbours => (
-                    &self.nb_batch,
-                    &self.state.history.data[..],
-                    self.state.history.width,
-                ),
-            };
-            stored.push((
-                m.name(),
-                m.stored_energy(
-                    batch,
-                    p,
-                    HistoryRef {
-                        data,
-                        width,
-                        offset: self.offsets[k],
-                    },
-                ),
-            ));
+            if m.source() == PairSource::Bonds {
+                let batch = PairBatch {
+                    pairs: &self.bond_recs,
+                    ..PairBatch::default()
+                };
+                let b = &self.state.bonds;
+                let hist = HistoryRef {
+                    data: &b.history,
+                    width: b.width,
+                    offset: self.offsets[k],
+                };
+                stored[k] = m.stored_energy(&batch, p, hist);
+            }
         }
+        if self.has_neighbor_models {
+            // The same blocks as the last evaluation, at the same positions.
+            for b in 0..block_count(self.store.ij.len(), self.pair_block) {
+                let (b0, b1) = self.fill_block(p, b);
+                for (k, m) in self.models.iter().enumerate() {
+                    if m.source() == PairSource::Neighbours {
+                        let near =
+                            &self.near[k][self.near_starts[k][b]..self.near_starts[k][b + 1]];
+                        let h = &self.state.history;
+                        let hist = HistoryRef {
+                            data: &h.data,
+                            width: h.width,
+                            offset: self.offsets[k],
+                        };
+                        stored[k] += m.stored_energy(&self.store.batch(b0, b1, near), p, hist);
+                    }
+                }
+            }
+        }
+        let stored = self
+            .models
+            .iter()
+            .zip(stored)
+            .map(|(m, e)| (m.name(), e))
+            .collect();
         EnergyReport {
             kinetic_translational: p.kinetic_translational(),
             kinetic_rotational: p.kinetic_rotational(),
@@ -777,23 +864,93 @@ impl Scene {
     }
 }
 
-/// Every bond joins two different particles among the `n` of the scene
-/// (the check of [`Scene::new`] and of [`Scene::restore`]).
-/// The indices k < `len` for which `keep(k)`, ascending, into `out`. Each
-/// index is written unconditionally and kept by advancing the count: no
-/// branch, which would mispredict at every kept index.
+/// Storage behind the neighbour batches: the pair indices and radii of the
+/// whole list, and the geometry columns and records of the current block.
+#[derive(Debug, Default)]
+struct PairStore {
+    ij: Vec<[u32; 2]>,
+    r_i: Vec<f64>,
+    r_j: Vec<f64>,
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    dz: Vec<f64>,
+    dist: Vec<f64>,
+    gap: Vec<f64>,
+    records: Vec<PairGeom>,
+}
+
+impl PairStore {
+    /// The batch of the block of listed pairs `b0..b1` (filled last), with
+    /// the near list `near`.
+    fn batch<'a>(&'a self, b0: usize, b1: usize, near: &'a [u32]) -> PairBatch<'a> {
+        let m = b1 - b0;
+        PairBatch {
+            pairs: &self.records,
+            cols: PairColumns {
+                ij: &self.ij[b0..b1],
+                r_i: &self.r_i[b0..b1],
+                r_j: &self.r_j[b0..b1],
+                dx: &self.dx[..m],
+                dy: &self.dy[..m],
+                dz: &self.dz[..m],
+                dist: &self.dist[..m],
+                gap: &self.gap[..m],
+            },
+            near,
+        }
+    }
+}
+
+/// Blocks of at most `block` pairs in a neighbour list of `len` (one when
+/// the list is empty, so that every model is evaluated).
+fn block_count(len: usize, block: usize) -> usize {
+    len.div_ceil(block).max(1)
+}
+
+/// The pairs of block `b` of a list of `len` in blocks of `block`.
+fn block_range(len: usize, block: usize, b: usize) -> (usize, usize) {
+    (b * block, ((b + 1) * block).min(len))
+}
+
+/// Add the central forces `radial` of the pairs `ij` (force over distance,
+/// along the separations `d`) to `force`, i's and the opposite on j. The list
+/// is sorted by i: i's share of a run of pairs is summed in registers, so
+/// that its updates do not wait on each other through memory.
+fn scatter_central(ij: &[[u32; 2]], radial: &[f64], d: [&[f64]; 3], force: &mut [crate::Vec3]) {
+    let len = ij.len();
+    let [dx, dy, dz] = d;
+    let (radial, dx, dy, dz) = (&radial[..len], &dx[..len], &dy[..len], &dz[..len]);
+    let mut k = 0;
+    while k < len {
+        let i = ij[k][0];
+        let mut acc = crate::Vec3::zeros();
+        while k < len && ij[k][0] == i {
+            let fr = radial[k];
+            let f = crate::Vec3::new(dx[k] * fr, dy[k] * fr, dz[k] * fr);
+            acc += f;
+            force[ij[k][1] as usize] -= f;
+            k += 1;
+        }
+        force[i as usize] += acc;
+    }
+}
+
+/// The indices `base + k`, k < `len`, for which `keep(k)`, ascending,
+/// appended to `out`. Each index is written unconditionally and kept by
+/// advancing the count: no branch, which would mispredict at every kept index.
 #[inline(always)]
-fn select_indices(out: &mut Vec<u32>, len: usize, keep: impl Fn(usize) -> bool) {
-    out.clear();
-    out.resize(len + 1, 0);
-    let mut m = 0;
+fn select_indices(out: &mut Vec<u32>, base: usize, len: usize, keep: impl Fn(usize) -> bool) {
+    let mut m = out.len();
+    out.resize(m + len + 1, 0);
     for k in 0..len {
-        out[m] = k as u32;
+        out[m] = (base + k) as u32;
         m += keep(k) as usize;
     }
     out.truncate(m);
 }
 
+/// Every bond joins two different particles among the `n` of the scene
+/// (the check of [`Scene::new`] and of [`Scene::restore`]).
 fn check_bond_pairs(pairs: &[[u32; 2]], n: usize) -> Result<(), CoreError> {
     for (k, &[i, j]) in pairs.iter().enumerate() {
         if i == j || i as usize >= n || j as usize >= n {
@@ -942,9 +1099,9 @@ mod tests {
     fn records_leave_out_bonded_pairs_until_the_bond_breaks() {
         let (mut p, mut s) = scene();
         let recorded =
-            |s: &Scene| -> Vec<[u32; 2]> { s.nb_batch.pairs.iter().map(|g| [g.i, g.j]).collect() };
+            |s: &Scene| -> Vec<[u32; 2]> { s.store.records.iter().map(|g| [g.i, g.j]).collect() };
         assert_eq!(recorded(&s), vec![[1, 2]]);
-        assert!(s.nb_batch.pairs.iter().all(|g| !g.bonded && g.slot != NONE));
+        assert!(s.store.records.iter().all(|g| !g.bonded && g.slot != NONE));
         s.break_bond(0);
         s.compute_forces(&mut p, 0.0, Quadrature::Left);
         assert_eq!(recorded(&s), vec![[0, 1], [1, 2]]);
