@@ -3,8 +3,10 @@
 //! capillary, Verlet radius 70 nm) and with bond + friction + van der Waals
 //! (Verlet radius 42 nm), the compacted end state of a 0 %-neck restructuring
 //! run, and N = 1,500 and 15,000 as tiled copies; then the first and the
-//! compacted scene under each SIMD tier the CPU runs (group `tier`); and one
-//! neighbour-list build of each (group `list_build`).
+//! compacted scene under each SIMD tier the CPU runs (group `tier`); one
+//! neighbour-list build of each (group `list_build`); and the step at
+//! N = 15,000 with the neighbour pairs in blocks of various sizes (group
+//! `pair_block`).
 //!
 //! Every timed step starts from within 2,000 steps of the warmed-up state:
 //! the state is restored (untimed) every 2,000 steps. Otherwise the scene
@@ -126,5 +128,35 @@ fn bench_tiers(c: &mut Criterion) {
     simd::set_tier(before).expect("it was in use");
 }
 
-criterion_group!(benches, bench_steps, bench_list_build, bench_tiers);
+/// The step at N = 15,000 (76,800 listed pairs) with the neighbour list
+/// handed to the models in blocks of various sizes (`Scene::set_pair_block`;
+/// the default is `dem_core::batch::PAIR_BLOCK`), and as one block.
+fn bench_pair_block(c: &mut Criterion) {
+    let mut g = c.benchmark_group("pair_block");
+    g.sample_size(10);
+    let (pos, rad) = tiled(100);
+    let (mut p, mut sc) = build(pos, rad, Set::Restructuring, 0.7);
+    g.throughput(Throughput::Elements(p.len() as u64));
+    for (name, block) in [
+        ("n15000/256", 256),
+        ("n15000/1024", 1024),
+        ("n15000/2048", 2048),
+        ("n15000/8192", 8192),
+        ("n15000/one_block", usize::MAX),
+    ] {
+        sc.set_pair_block(block);
+        g.bench_function(name, |b| {
+            b.iter_custom(|iters| from_warm_state(&mut p, &mut sc, iters))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_steps,
+    bench_list_build,
+    bench_tiers,
+    bench_pair_block
+);
 criterion_main!(benches);
