@@ -649,7 +649,8 @@ fn velocity_verlet_is_first_order_when_a_spring_reaches_its_limit_within_a_step(
 /// The neighbour list only decides which pairs are looked at: every model
 /// applies its own range, so a longer Verlet radius or another rebuild period
 /// adds pairs that contribute exactly zero and must leave the trajectory
-/// unchanged to the last bit (pairs are summed in the same sorted order).
+/// unchanged to the last bit (pairs are summed in the same sorted order, in
+/// one block: a list longer than `Scene::pair_block` would split elsewhere).
 #[test]
 fn trajectory_does_not_depend_on_verlet_radius_or_rebuild_period() {
     let run_with = |verlet: f64, period: u32| {
