@@ -7,10 +7,10 @@
 //! every field of a pair together: they get one record per pair.
 //!
 //! The neighbour list reaches the models in blocks of consecutive pairs (at
-//! most [`PAIR_BLOCK`] by default), each model called once per block, so that a block's
-//! columns stay in cache from the geometry through every model to the
-//! scatter. A list that fits one block (up to a few hundred particles) is
-//! one call per model per step.
+//! most [`PAIR_BLOCK`] by default), each model called once per block, so
+//! that a block's columns stay in cache from the geometry through every
+//! model to the scatter. A list that fits one block (up to a few hundred
+//! particles) is one call per model per step.
 
 use crate::Vec3;
 
@@ -96,7 +96,15 @@ pub struct PairBatch<'a> {
     pub near: &'a [u32],
 }
 
-impl PairBatch<'_> {
+impl<'a> PairBatch<'a> {
+    /// A batch of records only (the bond batch).
+    pub fn of_records(pairs: &'a [PairGeom]) -> Self {
+        Self {
+            pairs,
+            ..Self::default()
+        }
+    }
+
     /// Number of records.
     pub fn len(&self) -> usize {
         self.pairs.len()

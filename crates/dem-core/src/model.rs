@@ -21,12 +21,12 @@ pub struct ForceAccum {
     /// Torque on each particle, N m.
     pub torque: Vec<Vec3>,
     /// Central force on i for each pair of the neighbour batch's columns (the
-    /// current block),
-    /// divided by the centre distance, N/m (positive: toward j). Central
-    /// models (van der Waals, capillary) add to it instead of scattering; the
-    /// core scatters the sum once per pair, times the separation x_j - x_i.
-    /// Divided by the distance because the models fold that division into
-    /// their own: the unit normal of every listed pair is never needed.
+    /// current block), divided by the centre distance, N/m (positive: toward
+    /// j). Central models (van der Waals, capillary) add to it instead of
+    /// scattering; the core scatters the sum once per pair, times the
+    /// separation x_j - x_i. Divided by the distance because the models fold
+    /// that division into their own: the unit normal of every listed pair is
+    /// never needed.
     pub radial: Vec<f64>,
     /// Power of the dashpots at this evaluation, W. The core integrates it
     /// over time with the quadrature its integrator implies.

@@ -102,7 +102,7 @@ pub struct Scene {
     /// Whether `candidates` holds the pairs for the current list.
     candidates_valid: bool,
     /// Gap margin for the next candidate search, m: the skin right after a
-    /// build, twice the skin otherwise (see `fill_batches`).
+    /// build, twice the skin otherwise (see `fill_block`).
     candidate_margin: f64,
     /// Per model: its range if it reads [`PairBatch::near`], and its list,
     /// block by block, of indices within the block.
@@ -663,7 +663,7 @@ impl Scene {
             self.cand_starts.push(cand.len());
             self.candidates_valid = last;
         }
-        for &k in &cand[self.cand_starts[b]..self.cand_starts[b + 1]] {
+        for &k in block_part(cand, &self.cand_starts, b) {
             let (k, l) = (k as usize, k as usize - b0);
             let g = gap[l];
             if g < hg && !bonded[l] {
@@ -710,10 +710,7 @@ impl Scene {
             if m.source() != PairSource::Bonds {
                 continue;
             }
-            let batch = PairBatch {
-                pairs: &self.bond_recs,
-                ..PairBatch::default()
-            };
+            let batch = PairBatch::of_records(&self.bond_recs);
             let hist = HistoryMut {
                 data: &mut self.state.bonds.history[..],
                 width: self.state.bonds.width,
@@ -732,7 +729,7 @@ impl Scene {
                     if m.source() != PairSource::Neighbours {
                         continue;
                     }
-                    let near = &self.near[k][self.near_starts[k][b]..self.near_starts[k][b + 1]];
+                    let near = block_part(&self.near[k], &self.near_starts[k], b);
                     let hist = HistoryMut {
                         data: &mut self.state.history.data[..],
                         width: self.state.history.width,
@@ -785,10 +782,7 @@ impl Scene {
         let mut stored = vec![0.0; self.models.len()];
         for (k, m) in self.models.iter().enumerate() {
             if m.source() == PairSource::Bonds {
-                let batch = PairBatch {
-                    pairs: &self.bond_recs,
-                    ..PairBatch::default()
-                };
+                let batch = PairBatch::of_records(&self.bond_recs);
                 let b = &self.state.bonds;
                 let hist = HistoryRef {
                     data: &b.history,
@@ -804,8 +798,7 @@ impl Scene {
                 let (b0, b1) = self.fill_block(p, b);
                 for (k, m) in self.models.iter().enumerate() {
                     if m.source() == PairSource::Neighbours {
-                        let near =
-                            &self.near[k][self.near_starts[k][b]..self.near_starts[k][b + 1]];
+                        let near = block_part(&self.near[k], &self.near_starts[k], b);
                         let h = &self.state.history;
                         let hist = HistoryRef {
                             data: &h.data,
@@ -910,6 +903,12 @@ fn block_count(len: usize, block: usize) -> usize {
 /// The pairs of block `b` of a list of `len` in blocks of `block`.
 fn block_range(len: usize, block: usize, b: usize) -> (usize, usize) {
     (b * block, ((b + 1) * block).min(len))
+}
+
+/// Block `b`'s part of a list kept block by block, with `starts[b]` where
+/// each block's part begins (and the end last).
+fn block_part<'a>(list: &'a [u32], starts: &[usize], b: usize) -> &'a [u32] {
+    &list[starts[b]..starts[b + 1]]
 }
 
 /// Add the central forces `radial` of the pairs `ij` (force over distance,
