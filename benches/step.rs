@@ -2,8 +2,10 @@
 //! N = 150 with the restructuring set (bond + friction + van der Waals +
 //! capillary, Verlet radius 70 nm) and with bond + friction + van der Waals
 //! (Verlet radius 42 nm), the compacted end state of a 0 %-neck restructuring
-//! run, and N = 1,500 and 15,000 as tiled copies; then the first and the
-//! compacted scene under each SIMD tier the CPU runs (group `tier`); one
+//! run, N = 1,500 and 15,000 as tiled copies, and the first and the compacted
+//! scene again with the scheduled list rebuild off (group `step`); then the
+//! first and the compacted scene under each SIMD tier the CPU runs (group
+//! `tier`); one
 //! neighbour-list build of each (group `list_build`); and the step at
 //! N = 15,000 with the neighbour pairs in blocks of various sizes (group
 //! `pair_block`).
@@ -25,12 +27,27 @@ mod common;
 
 fn bench_steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("step");
-    for &(name, copies, set) in &[
-        ("n150_restructuring_set", 1usize, Set::Restructuring),
-        ("n150_bond_friction_vdw", 1, Set::BondFrictionVdw),
-        ("n150_compacted_no_necks", 0, Set::Restructuring),
-        ("n1500_restructuring_set", 10, Set::Restructuring),
-        ("n15000_restructuring_set", 100, Set::Restructuring),
+    // The paper's rebuild period (20 steps), and none but the rebuilds the
+    // displacement check asks for: the same forces, to the bit.
+    let (paper, off) = (20, 100_000_000);
+    for &(name, copies, set, period) in &[
+        ("n150_restructuring_set", 1usize, Set::Restructuring, paper),
+        ("n150_bond_friction_vdw", 1, Set::BondFrictionVdw, paper),
+        ("n150_compacted_no_necks", 0, Set::Restructuring, paper),
+        ("n1500_restructuring_set", 10, Set::Restructuring, paper),
+        ("n15000_restructuring_set", 100, Set::Restructuring, paper),
+        (
+            "n150_restructuring_set_no_scheduled_rebuild",
+            1,
+            Set::Restructuring,
+            off,
+        ),
+        (
+            "n150_compacted_no_scheduled_rebuild",
+            0,
+            Set::Restructuring,
+            off,
+        ),
     ] {
         // copies = 0: the compacted aggregate without necks.
         let (mut p, mut sc) = if copies == 0 {
@@ -40,6 +57,7 @@ fn bench_steps(c: &mut Criterion) {
             let (pos, rad) = tiled(copies);
             build(pos, rad, set, 0.7)
         };
+        sc.state.neighbors.period = period;
         g.throughput(Throughput::Elements(p.len() as u64));
         if copies >= 100 {
             g.sample_size(20);
