@@ -969,7 +969,7 @@ fn neighbour_blocks_give_the_forces_of_one_block() {
     for step in 0..300 {
         for (k, (p, sc)) in runs.iter_mut().enumerate() {
             if step == 100 {
-                sc.break_bond(3);
+                sc.break_bond(3, p);
             }
             if k > 0 && step == 200 {
                 let st = sc.state.clone();
@@ -1017,4 +1017,45 @@ fn neighbour_blocks_give_the_forces_of_one_block() {
     assert!(pairs > 4 * 2048, "{pairs} listed pairs");
     assert!(s0.contact_count() > 100 && s0.state.neighbors.builds > 10);
     assert!(p0.len() == 343);
+}
+
+/// A broken neck's springs take their energy with them: `break_bond`
+/// counts it as work the bond model dissipated, so kinetic plus stored plus
+/// dissipated energy is the same just before and just after the break (to
+/// round-off of the few terms summed: 1e-12 relative). Unequal radii, all
+/// four springs loaded by a stretch, a shear and a spin.
+#[test]
+fn a_broken_bond_gives_its_stored_energy_to_the_dissipated_work() {
+    let mut p = particles(
+        vec![Vec3::zeros(), Vec3::new(1.9 * R, 0.0, 0.0)],
+        vec![R, 0.9 * R],
+    );
+    let bond = ElasticBond::new(BondParams::default().undamped()).unwrap();
+    let mut sc = scene(vec![Box::new(bond)], &[[0, 1]], &p, 4.0 * R);
+    p.vel[1] = Vec3::new(1.0, 2.0, -1.5);
+    p.omega[0] = Vec3::new(1e8, -2e8, 3e8);
+    let mut vv = VelocityVerlet;
+    for _ in 0..300 {
+        vv.step(&mut p, &mut sc, DT).unwrap();
+    }
+    let before = sc.energy(&mut p);
+    let stored: f64 = before.stored.iter().map(|s| s.1).sum();
+    assert!(
+        stored > 0.1 * before.mechanical(),
+        "the springs must hold energy: {stored:e} of {:e} J",
+        before.mechanical()
+    );
+    sc.break_bond(0, &p);
+    let after = sc.energy(&mut p);
+    assert_eq!(sc.state.bonds.len(), 0);
+    let after_stored: f64 = after.stored.iter().map(|s| s.1).sum();
+    assert_eq!(after_stored, 0.0);
+    let err = (after.total() - before.total()).abs();
+    assert!(
+        err <= 1e-12 * before.total().abs(),
+        "balance {:e} J before, {:e} J after",
+        before.total(),
+        after.total()
+    );
+    assert!((after.dissipated[0].1 - before.dissipated[0].1 - stored).abs() <= 1e-12 * stored);
 }

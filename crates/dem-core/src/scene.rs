@@ -369,10 +369,32 @@ impl Scene {
         Ok(())
     }
 
-    /// Remove bond `k` (neck fracture); the pair interacts as a contact from
-    /// now on. The forces held are no longer those of the state: the next
-    /// step (or [`Scene::energy`]) computes them again.
-    pub fn break_bond(&mut self, k: usize) {
+    /// Remove bond `k` (neck fracture) of the scene over `p`; the pair
+    /// interacts as a contact from now on. The energy its springs hold at
+    /// `p` is lost with it, and counted as work dissipated by the bond
+    /// models, so that the energy balance holds across the break. The forces
+    /// held are no longer those of the state: the next step (or
+    /// [`Scene::energy`]) computes them again. Panics if there is no bond `k`.
+    pub fn break_bond(&mut self, k: usize, p: &Particles) {
+        let bonds = &self.state.bonds;
+        let rec = [bond_geom(
+            &p.pos,
+            &p.radius,
+            k,
+            bonds.pairs[k],
+            bonds.rest[k],
+        )];
+        for (m, model) in self.models.iter().enumerate() {
+            if model.source() == PairSource::Bonds {
+                let hist = HistoryRef {
+                    data: &bonds.history,
+                    width: bonds.width,
+                    offset: self.offsets[m],
+                };
+                let lost = model.stored_energy(&PairBatch::of_records(&rec), p, hist);
+                self.state.dissipated[m] += lost;
+            }
+        }
         self.state.bonds.remove(k);
         self.refresh_bonded_flags();
         self.invalidate_candidates(false);
@@ -561,22 +583,7 @@ impl Scene {
                 .iter()
                 .zip(&bonds.rest)
                 .enumerate()
-                .map(|(k, (&[i, j], &rest))| {
-                    let (iu, ju) = (i as usize, j as usize);
-                    let d = pos[ju] - pos[iu];
-                    let dist = d.norm();
-                    // One division, not three (a Vec3 divides per component).
-                    PairGeom {
-                        n: d * (1.0 / dist),
-                        dist,
-                        gap: dist - rad[iu] - rad[ju],
-                        rest,
-                        i,
-                        j,
-                        slot: k as u32,
-                        bonded: true,
-                    }
-                }),
+                .map(|(k, (&pair, &rest))| bond_geom(pos, rad, k, pair, rest)),
         );
     }
 
@@ -894,6 +901,26 @@ impl PairStore {
     }
 }
 
+/// The record of bond `k` between the particles `[i, j]` with rest length
+/// `rest`, at positions `pos` with radii `rad`.
+#[inline(always)]
+fn bond_geom(pos: &[crate::Vec3], rad: &[f64], k: usize, [i, j]: [u32; 2], rest: f64) -> PairGeom {
+    let (iu, ju) = (i as usize, j as usize);
+    let d = pos[ju] - pos[iu];
+    let dist = d.norm();
+    // One division, not three (a Vec3 divides per component).
+    PairGeom {
+        n: d * (1.0 / dist),
+        dist,
+        gap: dist - rad[iu] - rad[ju],
+        rest,
+        i,
+        j,
+        slot: k as u32,
+        bonded: true,
+    }
+}
+
 /// Blocks of at most `block` pairs in a neighbour list of `len` (one when
 /// the list is empty, so that every model is evaluated).
 fn block_count(len: usize, block: usize) -> usize {
@@ -1101,7 +1128,7 @@ mod tests {
             |s: &Scene| -> Vec<[u32; 2]> { s.store.records.iter().map(|g| [g.i, g.j]).collect() };
         assert_eq!(recorded(&s), vec![[1, 2]]);
         assert!(s.store.records.iter().all(|g| !g.bonded && g.slot != NONE));
-        s.break_bond(0);
+        s.break_bond(0, &p);
         s.compute_forces(&mut p, 0.0, Quadrature::Left);
         assert_eq!(recorded(&s), vec![[0, 1], [1, 2]]);
         assert_eq!(s.contact_count(), 2);
