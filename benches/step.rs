@@ -2,10 +2,9 @@
 //! N = 150 with the restructuring set (bond + friction + van der Waals +
 //! capillary, Verlet radius 70 nm) and with bond + friction + van der Waals
 //! (Verlet radius 42 nm), the compacted end state of a 0 %-neck restructuring
-//! run, N = 1,500 and 15,000 as tiled copies, and the first and the compacted
-//! scene again with the scheduled list rebuild off (group `step`); then the
-//! first and the compacted scene under each SIMD tier the CPU runs (group
-//! `tier`); one
+//! run, N = 1,500 and 15,000 as tiled copies, and all but the second again
+//! with the scheduled list rebuild off (group `step`); then the first and the
+//! compacted scene under each SIMD tier the CPU runs (group `tier`); one
 //! neighbour-list build of each (group `list_build`); and the step at
 //! N = 15,000 with the neighbour pairs in blocks of various sizes (group
 //! `pair_block`).
@@ -27,8 +26,8 @@ mod common;
 
 fn bench_steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("step");
-    // The paper's rebuild period (20 steps), and none but the rebuilds the
-    // displacement check asks for: the same forces, to the bit.
+    // The paper's rebuild period (20 steps), and (`_period_1e8`) none but the
+    // rebuilds the displacement check asks for: the same forces, to the bit.
     let (paper, off) = (20, 100_000_000);
     for &(name, copies, set, period) in &[
         ("n150_restructuring_set", 1usize, Set::Restructuring, paper),
@@ -36,15 +35,17 @@ fn bench_steps(c: &mut Criterion) {
         ("n150_compacted_no_necks", 0, Set::Restructuring, paper),
         ("n1500_restructuring_set", 10, Set::Restructuring, paper),
         ("n15000_restructuring_set", 100, Set::Restructuring, paper),
+        ("n150_restructuring_period_1e8", 1, Set::Restructuring, off),
+        ("n150_compacted_period_1e8", 0, Set::Restructuring, off),
         (
-            "n150_restructuring_set_no_scheduled_rebuild",
-            1,
+            "n1500_restructuring_period_1e8",
+            10,
             Set::Restructuring,
             off,
         ),
         (
-            "n150_compacted_no_scheduled_rebuild",
-            0,
+            "n15000_restructuring_period_1e8",
+            100,
             Set::Restructuring,
             off,
         ),
