@@ -96,20 +96,16 @@ pub struct Scene {
     /// Whether `store` holds the pairs and radii of the current list.
     columns_valid: bool,
     /// Listed pairs that may touch before the next list build.
-    candidates: Vec<u32>,
-    /// Where each block's candidates start in `candidates` (and the end).
-    cand_starts: Vec<usize>,
+    candidates: BlockLists,
     /// Whether `candidates` holds the pairs for the current list.
     candidates_valid: bool,
     /// Gap margin for the next candidate search, m: the skin right after a
     /// build, twice the skin otherwise (see `fill_block`).
     candidate_margin: f64,
-    /// Per model: its range if it reads [`PairBatch::near`], and its list,
-    /// block by block, of indices within the block.
+    /// Per model: its range if it reads [`PairBatch::near`], and its list
+    /// of indices within each block.
     near_range: Vec<Option<f64>>,
-    near: Vec<Vec<u32>>,
-    /// Per model: where each block's part of `near` starts (and the end).
-    near_starts: Vec<Vec<usize>>,
+    near: Vec<BlockLists>,
     /// Whether `near` holds the pairs for the current list.
     near_valid: bool,
 }
@@ -197,12 +193,10 @@ impl Scene {
             has_neighbor_models,
             has_bond_models,
             columns_valid: false,
-            candidates: Vec::new(),
-            cand_starts: Vec::new(),
+            candidates: BlockLists::default(),
             candidates_valid: false,
             candidate_margin: 2.0 * (verlet_radius - max_range),
-            near: vec![Vec::new(); models.len()],
-            near_starts: vec![Vec::new(); models.len()],
+            near: vec![BlockLists::default(); models.len()],
             near_range,
             near_valid: false,
             models,
@@ -624,17 +618,12 @@ impl Scene {
         // build (by the argument for contact candidates below).
         if !self.near_valid {
             let margin = self.candidate_margin * (1.0 + 1e-9);
-            let lists = self.near.iter_mut().zip(&mut self.near_starts);
-            for ((near, starts), range) in lists.zip(&self.near_range) {
-                if b == 0 {
-                    near.clear();
-                    starts.clear();
-                    starts.push(0);
-                }
+            for (near, range) in self.near.iter_mut().zip(&self.near_range) {
+                let out = near.begin_block(b);
                 if let Some(range) = range {
-                    select_indices(near, 0, m, |k| dist[k] < range + margin);
+                    select_indices(out, 0, m, |k| dist[k] < range + margin);
                 }
-                starts.push(near.len());
+                near.end_block();
             }
             self.near_valid = last;
         }
@@ -657,20 +646,16 @@ impl Scene {
         // its pair a candidate (`break_bond` searches again).
         let cand = &mut self.candidates;
         if !self.candidates_valid {
-            if b == 0 {
-                cand.clear();
-                self.cand_starts.clear();
-                self.cand_starts.push(0);
-            }
             let lim = hg + self.candidate_margin * (1.0 + 1e-9);
             let slots = &hist.slot_of_pair[b0..b1];
-            select_indices(cand, b0, m, |k| {
+            let out = cand.begin_block(b);
+            select_indices(out, b0, m, |k| {
                 ((gap[k] < lim) & !bonded[k]) | (slots[k] != NONE)
             });
-            self.cand_starts.push(cand.len());
+            cand.end_block();
             self.candidates_valid = last;
         }
-        for &k in block_part(cand, &self.cand_starts, b) {
+        for &k in cand.part(b) {
             let (k, l) = (k as usize, k as usize - b0);
             let g = gap[l];
             if g < hg && !bonded[l] {
@@ -736,7 +721,7 @@ impl Scene {
                     if m.source() != PairSource::Neighbours {
                         continue;
                     }
-                    let near = block_part(&self.near[k], &self.near_starts[k], b);
+                    let near = self.near[k].part(b);
                     let hist = HistoryMut {
                         data: &mut self.state.history.data[..],
                         width: self.state.history.width,
@@ -805,7 +790,7 @@ impl Scene {
                 let (b0, b1) = self.fill_block(p, b);
                 for (k, m) in self.models.iter().enumerate() {
                     if m.source() == PairSource::Neighbours {
-                        let near = block_part(&self.near[k], &self.near_starts[k], b);
+                        let near = self.near[k].part(b);
                         let h = &self.state.history;
                         let hist = HistoryRef {
                             data: &h.data,
@@ -932,10 +917,37 @@ fn block_range(len: usize, block: usize, b: usize) -> (usize, usize) {
     (b * block, ((b + 1) * block).min(len))
 }
 
-/// Block `b`'s part of a list kept block by block, with `starts[b]` where
-/// each block's part begins (and the end last).
-fn block_part<'a>(list: &'a [u32], starts: &[usize], b: usize) -> &'a [u32] {
-    &list[starts[b]..starts[b + 1]]
+/// Indices kept block by block: block b's are `items[starts[b]..starts[b + 1]]`.
+#[derive(Debug, Clone, Default)]
+struct BlockLists {
+    items: Vec<u32>,
+    starts: Vec<usize>,
+}
+
+impl BlockLists {
+    /// The indices, to append block `b`'s to (the blocks in order; block 0
+    /// starts the lists again); [`BlockLists::end_block`] closes it.
+    #[inline(always)]
+    fn begin_block(&mut self, b: usize) -> &mut Vec<u32> {
+        if b == 0 {
+            self.items.clear();
+            self.starts.clear();
+            self.starts.push(0);
+        }
+        &mut self.items
+    }
+
+    /// Close the block whose indices were appended last.
+    #[inline(always)]
+    fn end_block(&mut self) {
+        self.starts.push(self.items.len());
+    }
+
+    /// Block `b`'s indices.
+    #[inline(always)]
+    fn part(&self, b: usize) -> &[u32] {
+        &self.items[self.starts[b]..self.starts[b + 1]]
+    }
 }
 
 /// Add the central forces `radial` of the pairs `ij` (force over distance,
