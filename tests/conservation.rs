@@ -25,6 +25,10 @@ struct Trace {
     angular: Vec<Vec3>,
     scale_p: f64,
     scale_l: f64,
+    /// Largest sampled kinetic energy, J.
+    kinetic_max: f64,
+    /// Whether any frictional contact existed after any step.
+    touched: bool,
 }
 
 /// Run `steps` steps, sampling energies and momenta `samples` times.
@@ -38,6 +42,8 @@ fn run(p: &mut Particles, scene: &mut Scene, steps: usize, samples: usize) -> Tr
         angular: vec![],
         scale_p: 0.0,
         scale_l: 0.0,
+        kinetic_max: 0.0,
+        touched: false,
     };
     for s in 0..=steps {
         if s % every == 0 {
@@ -54,9 +60,13 @@ fn run(p: &mut Particles, scene: &mut Scene, steps: usize, samples: usize) -> Tr
                 .sum();
             t.scale_p = t.scale_p.max(sp);
             t.scale_l = t.scale_l.max(sl);
+            t.kinetic_max = t
+                .kinetic_max
+                .max(e.kinetic_translational + e.kinetic_rotational);
         }
         if s < steps {
             vv.step(p, scene, DT).unwrap();
+            t.touched |= scene.contact_count() > 0;
         }
     }
     t
@@ -216,6 +226,17 @@ fn bonded_pair_spun_and_translated_keeps_its_length() {
         "centre distance deviated by {:e} r",
         worst / R
     );
+    // Tighter, from the physics: the spin loads the normal spring with the
+    // centripetal force m w^2 R of each particle (w is normal to the bond),
+    // so it stretches to s = m w^2 R / k_n (about 8e-7 R). The paper's
+    // normal dashpot is twice critical (gamma_n = 1.25e-7 against
+    // 2 sqrt(k_n m / 2) = 6.2e-8 kg/s), so the stretch creeps up to s within
+    // a few ps and does not overshoot; 1 % covers the discretisation.
+    let s_eq = p.mass[0] * w.norm_squared() * R / BondParams::default().k_n;
+    assert!(
+        (worst - s_eq).abs() <= 0.01 * s_eq,
+        "largest stretch {worst:e} m against the centrifugal {s_eq:e} m"
+    );
     // The pair still turns as one body: relative angular velocity stays small.
     assert!((p.omega[1] - p.omega[0]).norm() < 1e-3 * w.norm());
 }
@@ -249,6 +270,8 @@ fn collide(friction: FrictionParams, oblique: f64, dt_scale: usize) -> (Trace, f
         angular: vec![],
         scale_p: 0.0,
         scale_l: 0.0,
+        kinetic_max: 0.0,
+        touched: false,
     };
     for s in 0..=60_000 * dt_scale {
         if s % (30 * dt_scale) == 0 {
@@ -274,11 +297,19 @@ fn collide(friction: FrictionParams, oblique: f64, dt_scale: usize) -> (Trace, f
     (t, omega, p)
 }
 
+/// The coefficient C of the first-order balance bound C omega dt E (see
+/// [`assert_first_order_balance`]). Measured, not derived: 6e-4 for the
+/// oblique undamped collision, 9.3e-3 for the sliding one and 1.6e-3 for the
+/// three particles (deterministic runs, the same bits on every CPU). 1/32
+/// leaves a margin of 3.4 over the largest; a slip loss left out of the
+/// bookkeeping is of order the whole energy, far above it.
+const FIRST_ORDER: f64 = 1.0 / 32.0;
+
 /// Contacts are non-smooth: the springs start at contact, switch between
 /// stick and slip and reset at separation, events at which velocity
 /// Verlet's local error is first order. The balance E + W therefore holds to
-/// first order: at the paper's dt within (omega dt)/8 of the energy, and the
-/// error at dt/2 is at most 0.6 of that at dt (first-order convergence, with margin).
+/// first order, within [`FIRST_ORDER`] omega dt of the energy, and the error
+/// at dt/2 is at most 0.6 of that at dt (first-order convergence, with margin).
 fn assert_first_order_balance(friction: FrictionParams, oblique: f64) {
     let (t1, omega, p) = collide(friction, oblique, 1);
     assert!(
@@ -289,9 +320,9 @@ fn assert_first_order_balance(friction: FrictionParams, oblique: f64) {
     let e0 = t1.mech[0];
     let (err1, err2) = (worst_error(&t1.total), worst_error(&t2.total));
     assert!(
-        err1 <= omega * DT / 8.0 * e0,
+        err1 <= FIRST_ORDER * omega * DT * e0,
         "balance error {err1:e} J, bound {:e} J",
-        omega * DT / 8.0 * e0
+        FIRST_ORDER * omega * DT * e0
     );
     assert!(
         err2 <= 0.6 * err1 + 1e-12 * e0,
@@ -351,33 +382,43 @@ fn sliding_collision_dissipated_work_balances_energy_loss() {
 
 #[test]
 fn van_der_waals_approach_from_rest_conserves_energy() {
+    // From rest at a 2 nm gap, slightly off-centre: the attraction pulls the
+    // pair into contact in about 1 ns, where the (undamped, non-slipping)
+    // contact springs bounce it; it then oscillates in the well.
+    let gap0 = 2e-9;
     let mut p = particles(
-        vec![Vec3::zeros(), Vec3::new(2.0 * R + 4e-9, 1e-9, 0.0)],
+        vec![Vec3::zeros(), Vec3::new(2.0 * R + gap0, 1e-9, 0.0)],
         vec![R, R],
     );
+    let vdw = VdwParams::default();
     let models: Vec<Box<dyn PairModel>> = vec![
         Box::new(LudingFriction::new(undamped_friction_no_slip()).unwrap()),
-        Box::new(Hamaker::new(VdwParams::default()).unwrap()),
+        Box::new(Hamaker::new(vdw).unwrap()),
     ];
     let mut sc = scene(models, &[], &p, 3.0 * R);
     let omega = sc.max_pair_frequency(&p);
-    let t = run(&mut p, &mut sc, 100_000, 2000);
-    // Energy scale: the potential well at contact, |U(h0)|.
-    let scale = t
+    let t = run(&mut p, &mut sc, 400_000, 4000);
+    // The energy the fall to contact releases: U(gap0) - U(0).
+    let u =
+        |g: f64| contact_models::kernels::hamaker_potential(vdw.hamaker_particle, R, R, g, vdw.h0);
+    let fall = u(gap0) - u(0.0);
+    assert!(t.touched, "the pair must have come into contact");
+    assert!(
+        t.kinetic_max > 0.5 * fall,
+        "the pair must have fallen into the well: kinetic {:e} J of {fall:e} J",
+        t.kinetic_max
+    );
+    // Velocity Verlet's energy oscillates by (omega dt)^2 / 4 of the
+    // oscillation energy, here at most the fall; a contact's onset adds no
+    // more at this order, since the contact force starts from zero.
+    let swing = t
         .mech
         .iter()
         .map(|e| (e - t.mech[0]).abs())
-        .fold(0.0, f64::max)
-        .max(1e-30);
-    let ke_max = {
-        let e = sc.energy(&mut p);
-        e.stored.iter().map(|s| s.1.abs()).sum::<f64>() + e.kinetic_translational
-    };
-    assert!(ke_max > 0.0);
-    let well = -contact_models::kernels::hamaker_potential(1e-19, R, R, 0.0, 1e-9);
+        .fold(0.0, f64::max);
     assert!(
-        scale <= (omega * DT).powi(2) / 4.0 * well,
-        "energy error {scale:e} J vs well {well:e} J"
+        swing <= (omega * DT).powi(2) / 4.0 * fall,
+        "energy error {swing:e} J vs fall {fall:e} J"
     );
     assert_momenta(&t);
 }
@@ -397,23 +438,31 @@ fn capillary_pair_conserves_energy() {
         Box::new(Capillary::new(CapillaryParams::default()).unwrap()),
     ];
     let mut sc = scene(models, &[], &p, 70e-9);
-    let omega = sc.max_pair_frequency(&p);
     let t = run(&mut p, &mut sc, 100_000, 2000);
     let swing = t
         .mech
         .iter()
         .map(|e| (e - t.mech[0]).abs())
         .fold(0.0, f64::max);
-    // Scale: the work the capillary force can do over the approach.
-    let scale = 1e-9 * 30e-9;
-    let ke = p.kinetic_translational() + p.kinetic_rotational();
+    // The work the capillary force can do over the approach, psi times a few nm.
+    let cap = CapillaryParams::default();
     assert!(
-        ke > 1e-3 * scale,
+        t.kinetic_max > 1e-3 * cap.psi * 30e-9,
         "the capillary force must have accelerated the particles"
     );
     assert!(
-        swing <= (omega * DT).powi(2) / 4.0 * scale + 1e-3 * 0.01e-9 * 1e-9,
-        "energy error {swing:e} J"
+        !t.touched,
+        "the particles stay apart, so only the capillary force acts"
+    );
+    // Velocity Verlet's energy oscillates by (omega dt)^2 / 4 of the energy
+    // in motion. omega: the steepest slope of the sigmoid, psi kappa / 2 (at
+    // d_cutoff), on the reduced mass m / 2, twice over for a particle with two
+    // partners: omega^2 = 2 psi kappa / m.
+    let omega = (2.0 * cap.psi * cap.kappa / p.mass[0]).sqrt();
+    let bound = (omega * DT).powi(2) / 4.0 * t.kinetic_max;
+    assert!(
+        swing <= bound,
+        "energy error {swing:e} J, bound {bound:e} J"
     );
     assert_momenta(&t);
 }
@@ -444,13 +493,10 @@ fn three_particles_all_models_conserve_with_dissipation_accounted() {
     let scale = t.mech.iter().map(|e| e.abs()).fold(0.0, f64::max);
     let err = worst_error(&t.total);
     assert!(
-        err <= omega * DT / 8.0 * scale,
+        err <= FIRST_ORDER * omega * DT * scale,
         "balance error {err:e} J of {scale:e} J"
     );
-    assert!(
-        sc.contact_count() > 0 || t.mech[0] > *t.mech.last().unwrap(),
-        "the third particle must have hit the pair"
-    );
+    assert!(t.touched, "the third particle must have hit the pair");
     assert_momenta(&t);
 }
 

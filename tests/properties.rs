@@ -6,7 +6,7 @@
 //! is a few ulps of the largest term; 1e-9 relative leaves a wide margin while
 //! still failing on any sign or lever-arm error (those are O(1) relative).
 
-use contact_models::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring};
+use contact_models::kernels::{coulomb_spring, coulomb_spring_scalar, levers, rotate_spring};
 use contact_models::{
     BondParams, Capillary, CapillaryParams, ElasticBond, FrictionParams, Hamaker, LudingFriction,
     VdwParams,
@@ -156,17 +156,44 @@ proptest! {
         prop_assert!(t.dot(&n).abs() <= 1e-12 * xi.norm());
     }
 
+    /// Both branches of Eqs. 13-17: the spring and the rate are drawn so
+    /// that the test force |k xi + eta rate| spans 0 to 2.5 times the static
+    /// limit, so about half the cases stick and half slip.
     #[test]
-    fn coulomb_spring_never_exceeds_the_static_limit(xi in vec3(1e-9), rate in vec3(10.0), mu_fn in 0.0f64..1e-9, phi in 0.0f64..1.0) {
-        let (f, xi_new, slip) = coulomb_spring(xi, &rate, 1e4, 1e-9, mu_fn, phi * mu_fn);
+    fn coulomb_spring_never_exceeds_the_static_limit(
+        dir in unit(), s in 0.0f64..2.0, rdir in unit(), q in 0.0f64..0.5,
+        mu_fn in 1e-12f64..1e-9, phi in 0.0f64..1.0,
+    ) {
+        let (k, eta) = (1e4, 1e-9);
+        let xi = dir * (s * mu_fn / k);
+        let rate = rdir * (q * mu_fn / eta);
+        let f0 = xi * k + rate * eta;
+        let (f, xi_new, slip) = coulomb_spring(xi, &rate, k, eta, mu_fn, phi * mu_fn);
         prop_assert!(f.norm() <= mu_fn * (1.0 + 1e-12));
+        // The switch of Eq. 13, on the same arithmetic as the kernel's.
+        prop_assert_eq!(slip, f0.norm_squared() > mu_fn * mu_fn);
         if slip {
-            prop_assert!((f.norm() - phi * mu_fn).abs() <= 1e-12 * mu_fn.max(1e-30));
+            // Eq. 14: the dynamic limit along the test force.
+            prop_assert!((f.norm() - phi * mu_fn).abs() <= 1e-12 * mu_fn);
+            prop_assert!((f.normalize() - f0.normalize()).norm() <= 1e-12 || phi == 0.0);
             // The stored spring reproduces the applied force (Eq. 17).
-            prop_assert!((xi_new * 1e4 + rate * 1e-9 - f).norm() <= 1e-9 * (f.norm() + 1e-20));
+            prop_assert!((xi_new * k + rate * eta - f).norm() <= 1e-9 * mu_fn);
+        } else {
+            // Eq. 13: the test force itself, the spring unchanged.
+            prop_assert_eq!(f, f0);
+            prop_assert_eq!(xi_new, xi);
         }
-        let (fs, _, _) = coulomb_spring_scalar(xi.x, rate.x, 1e4, 1e-9, mu_fn, phi * mu_fn);
+        // The torsion spring's scalar version, along the x components.
+        let (fs, xs, slip_s) = coulomb_spring_scalar(xi.x, rate.x, k, eta, mu_fn, phi * mu_fn);
+        let f0s = k * xi.x + eta * rate.x;
         prop_assert!(fs.abs() <= mu_fn * (1.0 + 1e-12));
+        prop_assert_eq!(slip_s, f0s.abs() > mu_fn);
+        if slip_s {
+            prop_assert!((fs.abs() - phi * mu_fn).abs() <= 1e-12 * mu_fn);
+            prop_assert!((k * xs + eta * rate.x - fs).abs() <= 1e-9 * mu_fn);
+        } else {
+            prop_assert_eq!((fs, xs), (f0s, xi.x));
+        }
     }
 
     #[test]
@@ -184,7 +211,20 @@ proptest! {
             let n = (p.pos[1] - p.pos[0]).normalize();
             let f_n = f[0].dot(&n).abs();
             let f_t = (f[0] - n * f[0].dot(&n)).norm();
-            prop_assert!(f_t <= FrictionParams::default().mu_t * f_n * (1.0 + 1e-9) + 1e-25, "tangential {f_t:e} above mu f_n {f_n:e}");
+            let fp = FrictionParams::default();
+            prop_assert!(f_t <= fp.mu_t * f_n * (1.0 + 1e-9) + 1e-25, "tangential {f_t:e} above mu f_n {f_n:e}");
+            // The rolling and torsion quasi-forces from i's torque, by the
+            // levers of `apply_pair`: tau_i = a_i n x f_t + a_roll n x f_r
+            // + r_tors f_o n.
+            let (a_i, _, a_roll, r_tors) = levers(p.radius[0], p.radius[1], gap);
+            let ft_vec = f[0] - n * f[0].dot(&n);
+            let rest = f[2] - n.cross(&ft_vec) * a_i;
+            let f_o = rest.dot(&n).abs() / r_tors;
+            let f_r = (rest - n * rest.dot(&n)).norm() / a_roll;
+            // Round-off: the torque is a sum of terms up to a_i |f_t|.
+            let slack = 1e-9 * (a_i * f_t + f[2].norm()) / a_roll.min(r_tors) + 1e-25;
+            prop_assert!(f_r <= fp.mu_r * f_n * (1.0 + 1e-9) + slack, "rolling {f_r:e} above mu_r f_n {:e}", fp.mu_r * f_n);
+            prop_assert!(f_o <= fp.mu_o * f_n * (1.0 + 1e-9) + slack, "torsion {f_o:e} above mu_o f_n {:e}", fp.mu_o * f_n);
         }
     }
 
@@ -219,7 +259,7 @@ proptest! {
             for k in 0..4 {
                 let expect = rot * f[k];
                 let lever = if k < 2 { 1.0 } else { c.r[0] + c.r[1] };
-                prop_assert!((g[k] - expect).norm() <= 1e-7 * f[k].norm() + df * lever + 1e-40,
+                prop_assert!((g[k] - expect).norm() <= 1e-9 * f[k].norm() + df * lever + 1e-40,
                     "{kind:?} component {k}: {:?} vs {:?} (round-off allowance {:e})", g[k], expect, df * lever);
             }
         }
@@ -276,5 +316,94 @@ proptest! {
         let first = nl.pairs.clone();
         nl.build(&pos);
         prop_assert_eq!(&nl.pairs, &first);
+    }
+}
+
+/// Largest |change| of linear momentum, angular momentum (about the
+/// origin) and total energy over `steps` steps of one model from `c`, each
+/// with the scale it is measured against: the largest sum of the terms'
+/// magnitudes seen, and for the energy the initial kinetic plus the largest
+/// |stored| energy. `undamped`: the bond without dashpots.
+fn drift(kind: Kind, c: &Pair, steps: usize, dt: f64) -> [(f64, f64); 3] {
+    let mut p = Particles::new(c.x.to_vec(), c.r.to_vec(), 1700.0, Inertia::Solid).unwrap();
+    p.vel = c.v.to_vec();
+    p.omega = c.w.to_vec();
+    let (m, bonds): (Box<dyn PairModel>, _) = match kind {
+        Kind::Bond => {
+            let mut b = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+            b.rest[0] -= 2e-10;
+            let m = ElasticBond::new(BondParams::default().undamped()).unwrap();
+            (Box::new(m), b)
+        }
+        _ => (model(kind), BondList::default()),
+    };
+    let mut sc = Scene::new(vec![m], bonds, 80e-9, 20, &p).unwrap();
+    let scales = |p: &Particles| {
+        let pm: f64 = (0..2).map(|i| (p.vel[i] * p.mass[i]).norm()).sum();
+        let lm: f64 = (0..2)
+            .map(|i| {
+                p.pos[i].norm() * p.mass[i] * p.vel[i].norm() + p.inertia[i] * p.omega[i].norm()
+            })
+            .sum();
+        (pm, lm)
+    };
+    let (mom0, ang0) = (p.momentum(), p.angular_momentum());
+    let e = sc.energy(&mut p);
+    let (e0, ke0) = (e.total(), e.kinetic_translational + e.kinetic_rotational);
+    let (mut pm, mut lm) = scales(&p);
+    let mut stored = e.stored.iter().map(|s| s.1.abs()).sum::<f64>();
+    let mut worst = [0.0f64; 3];
+    let mut vv = dem_core::VelocityVerlet;
+    for _ in 0..steps {
+        dem_core::Integrator::step(&mut vv, &mut p, &mut sc, dt).unwrap();
+        let e = sc.energy(&mut p);
+        let (a, b) = scales(&p);
+        (pm, lm) = (pm.max(a), lm.max(b));
+        stored = stored.max(e.stored.iter().map(|s| s.1.abs()).sum::<f64>());
+        worst[0] = worst[0].max((p.momentum() - mom0).norm());
+        worst[1] = worst[1].max((p.angular_momentum() - ang0).norm());
+        worst[2] = worst[2].max((e.total() - e0).abs());
+    }
+    [(worst[0], pm), (worst[1], lm), (worst[2], ke0 + stored)]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(cases(64)))]
+
+    /// Along whole trajectories, not just at one evaluation: every model
+    /// (dashpots and slip included) keeps the linear and angular momentum to
+    /// round-off. Velocity Verlet conserves both exactly in exact arithmetic
+    /// (the kicks add equal and opposite forces and balancing torques, the
+    /// drift moves along the velocities), so only the rounding of each
+    /// step's updates remains: a few ulps of the largest term per step,
+    /// bounded by 16 eps per step. The conservative models (the undamped
+    /// bond, van der Waals, capillary) also keep the total energy within
+    /// velocity Verlet's bound: for an oscillator of frequency omega the
+    /// energy oscillates by (omega dt)^2 / 4 of itself, and the bound allows
+    /// four times that, with omega the scene's stiffest pair mode (or, for
+    /// the central forces, the stiffness bound of `stiffness`).
+    #[test]
+    fn trajectories_conserve_momentum_angular_momentum_and_energy(
+        cb in pair(-0.5e-9, 0.5e-9),
+        cf in pair(-0.5e-9, -1e-12),
+        cv in pair(-0.3e-9, 9e-9),
+        cc in pair(-0.3e-9, 25e-9),
+        steps in 20usize..120,
+    ) {
+        let dt = 2e-15;
+        for (kind, c) in [(Kind::Bond, &cb), (Kind::Friction, &cf), (Kind::Vdw, &cv), (Kind::Capillary, &cc)] {
+            let [(dp, pm), (dl, lm), (de, es)] = drift(kind, c, steps, dt);
+            let round = 16.0 * f64::EPSILON * steps as f64;
+            prop_assert!(dp <= round * pm, "{kind:?}: momentum changed by {dp:e} (scale {pm:e})");
+            prop_assert!(dl <= round * lm, "{kind:?}: angular momentum changed by {dl:e} (scale {lm:e})");
+            if matches!(kind, Kind::Friction) {
+                continue;
+            }
+            let p = Particles::new(c.x.to_vec(), c.r.to_vec(), 1700.0, Inertia::Solid).unwrap();
+            let s = dem_core::stability::pair_inverse_mass(&p).iter().fold(0.0f64, |a, &b| a.max(b));
+            let omega = (stiffness(kind) * s).sqrt();
+            let bound = (omega * dt).powi(2) * es + round * es;
+            prop_assert!(de <= bound, "{kind:?}: energy changed by {de:e}, bound {bound:e} (omega dt {:e})", omega * dt);
+        }
     }
 }

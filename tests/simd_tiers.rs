@@ -43,6 +43,11 @@ fn bits_of(p: &Particles) -> Vec<u64> {
 #[test]
 fn every_tier_gives_the_same_bits() {
     let tiers: Vec<Tier> = Tier::ALL.into_iter().filter(|t| t.supported()).collect();
+    assert_eq!(tiers[0], Tier::Portable, "every CPU runs the portable tier");
+    if tiers.len() < 2 {
+        // Nothing to compare on this CPU; say so rather than pass silently.
+        eprintln!("every_tier_gives_the_same_bits: this CPU runs only the portable tier, nothing compared");
+    }
     // 70 % necks (bonds, few contacts) and the compacted aggregate without
     // necks (hundreds of frictional contacts, a third of them slipping).
     for compacted in [false, true] {

@@ -31,8 +31,10 @@ fn bonded_pair(bond: BondParams) -> (Particles, Scene) {
     (p, scene)
 }
 
-/// Whether 4,000 steps of `dt` keep the pair's speeds bounded (below ten
-/// times the initial ones; a blow-up grows by orders of magnitude).
+/// Whether 4,000 steps of `dt` keep particle 1's speed below 10 m/s. A
+/// stable run cannot exceed 2.0 m/s, the speed the whole initial kinetic
+/// energy would give it (m (0.068 + 2.0) m^2/s^2 of translation and spin, m
+/// the particle mass). A blow-up grows by orders of magnitude.
 fn stays_bounded(integrator: &mut dyn Integrator, bond: BondParams, dt: f64) -> bool {
     let (mut p, mut scene) = bonded_pair(bond);
     for _ in 0..4000 {

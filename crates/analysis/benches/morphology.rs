@@ -6,36 +6,13 @@ use analysis::*;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 
-/// The authors' N = 150 aggregate if `../shared` is present, else a seeded random tree of
-/// touching spheres (the fallback keeps the bench self-contained).
+/// The authors' N = 150 aggregate (a verbatim copy of
+/// `../shared/reference/aggregates/authors_n150.txt` in `tests/data`).
 fn aggregate() -> (Vec<Vector3<f64>>, Vec<f64>, &'static str) {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/reference/aggregates/authors_n150.txt"
-    );
-    if let Ok(a) = read_aggregate(std::path::Path::new(path), &ReadOptions::default()) {
-        return (a.positions, a.radii, "authors_n150");
-    }
-    use rand::{Rng, SeedableRng};
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let r = 14e-9;
-    let mut p = vec![Vector3::zeros()];
-    while p.len() < 150 {
-        let j = rng.random_range(0..p.len());
-        let u = Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        if u.norm() < 0.1 || u.norm() > 1.0 {
-            continue;
-        }
-        let c = p[j] + u.normalize() * 2.0 * r;
-        if p.iter().all(|q| (q - c).norm() >= 1.999 * r) {
-            p.push(c);
-        }
-    }
-    (p, vec![r; 150], "random_tree_n150")
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/authors_n150.txt");
+    let a = read_aggregate(std::path::Path::new(path), &ReadOptions::default())
+        .expect("the authors' aggregate");
+    (a.positions, a.radii, "authors_n150")
 }
 
 /// The same aggregate shrunk towards its centre by `s`, so that pairs overlap (0.9: small

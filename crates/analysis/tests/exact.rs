@@ -159,14 +159,9 @@ fn degenerate_hulls_are_exact() {
 
 #[test]
 fn authors_n150_reference_values() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/reference/aggregates/authors_n150.txt"
-    );
-    let Ok(a) = read_aggregate(std::path::Path::new(path), &ReadOptions::default()) else {
-        eprintln!("skipping: {path} not present");
-        return;
-    };
+    // A verbatim copy of `../shared/reference/aggregates/authors_n150.txt`.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/authors_n150.txt");
+    let a = read_aggregate(std::path::Path::new(path), &ReadOptions::default()).unwrap();
     assert_eq!(a.positions.len(), 150);
     let r = 14e-9;
     let rg = radius_of_gyration(&a.positions, &a.radii);
@@ -190,14 +185,8 @@ fn authors_n150_reference_values() {
 #[test]
 fn authors_fractal_dimension_near_1_8() {
     for f in ["authors_n50", "authors_n150", "authors_n300"] {
-        let path = format!(
-            "{}/../../../shared/reference/aggregates/{f}.txt",
-            env!("CARGO_MANIFEST_DIR")
-        );
-        let Ok(a) = read_aggregate(std::path::Path::new(&path), &ReadOptions::default()) else {
-            eprintln!("skipping: {path} not present");
-            continue;
-        };
+        let path = format!("{}/tests/data/{f}.txt", env!("CARGO_MANIFEST_DIR"));
+        let a = read_aggregate(std::path::Path::new(&path), &ReadOptions::default()).unwrap();
         let df = fractal_dimension(&a.positions, &a.radii).unwrap();
         // 0.15: about how much the estimate moves with its fit window (fractal.rs).
         assert!((df.value - 1.8).abs() < 0.15, "{f}: {df:?}");

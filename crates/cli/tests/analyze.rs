@@ -1,6 +1,5 @@
 //! `soot analyze` end to end: formats, detection, JSON shape, ensembles, errors.
 
-use std::path::Path;
 use std::process::{Command, Output};
 
 fn soot(args: &[&str]) -> Output {
@@ -66,14 +65,11 @@ fn json_for_one_csv_has_exactly_the_keys_and_exact_chain_values() {
 
 #[test]
 fn authors_file_is_detected_as_rxyz_in_radius_units() {
+    // A verbatim copy of `../shared/reference/aggregates/authors_n150.txt`.
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/reference/aggregates/authors_n150.txt"
+        "/../analysis/tests/data/authors_n150.txt"
     );
-    if !Path::new(path).exists() {
-        eprintln!("skipping: {path} not present");
-        return;
-    }
     let out = soot(&["analyze", "--json", path]);
     let note = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(

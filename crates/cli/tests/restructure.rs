@@ -164,6 +164,17 @@ fn absurd_dt_is_refused_naming_both_numbers() {
     assert!(crit > 1e-15 && crit < 1e-11, "{crit:e}");
     assert!(e.contains("--force"), "{e}");
     assert!(!out.exists(), "a refused run must not create its folder");
+    // The number given is the threshold itself: 1 % above it is refused,
+    // 1 % below it runs.
+    let above = format!("{:e}", 1.01 * crit);
+    let o = run_small(&["--dt", &above, "--duration", "1e-8"], &out);
+    assert_eq!(o.status.code(), Some(2), "dt {above}: {}", stderr(&o));
+    let below = format!("{:e}", 0.99 * crit);
+    let o = run_small(
+        &["--dt", &below, "--duration", "1e-8", "--max-steps", "1"],
+        &out,
+    );
+    ok(&o);
 }
 
 #[test]
@@ -901,11 +912,16 @@ fn ensemble_input_errors_and_failed_members_are_reported() {
     assert!(forced.join("seed-1/last_good.csv").exists());
 }
 
-/// Start `soot restructure ARGS` in `cwd`, wait until it has written `watch`
-/// and run a little, then send SIGINT and SIGTERM; its output once it exits.
+/// Start `soot restructure` on the small scene with ARGS in `cwd`, for 2e-8 s
+/// (4e6 steps, far longer than the test) with a checkpoint every 100 steps;
+/// wait until it has written the checkpoint `watch` (so that it is stepping:
+/// a fixed wait would not prove that on a loaded machine), then send SIGINT
+/// and SIGTERM; its output once it exits.
 fn interrupt_after_start(args: &[&str], cwd: &Path, watch: &Path) -> Output {
     let child = Command::new(env!("CARGO_BIN_EXE_soot"))
         .arg("restructure")
+        .args(SMALL)
+        .args(["--duration", "2e-8", "--checkpoint-every", "100"])
         .args(args)
         .current_dir(cwd)
         .stdout(std::process::Stdio::piped())
@@ -921,7 +937,6 @@ fn interrupt_after_start(args: &[&str], cwd: &Path, watch: &Path) -> Output {
         );
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    std::thread::sleep(std::time::Duration::from_millis(300));
     // Twice at once, as `timeout` delivers it (to the process and to its
     // group): the same request, not a request to quit at once.
     for signal in ["-INT", "-TERM"] {
@@ -938,17 +953,15 @@ fn interrupt_after_start(args: &[&str], cwd: &Path, watch: &Path) -> Output {
 fn ctrl_c_pauses_a_run_with_its_checkpoint_and_resume_continues_it() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
-    // 4e6 steps: far longer than the wait before the signal.
-    let mut args: Vec<&str> = SMALL.to_vec();
-    args.extend_from_slice(&["--duration", "2e-8", "--out", out.to_str().unwrap()]);
-    let o = interrupt_after_start(&args, tmp.path(), &out.join("config.toml"));
+    let args = ["--out", out.to_str().unwrap()];
+    let o = interrupt_after_start(&args, tmp.path(), &out.join("checkpoint.bin"));
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
     let s = summary(&out);
     assert_eq!(s["stop"]["reason"], "interrupted");
     assert_eq!(s["stop"]["complete"], false);
     let step = s["steps"].as_u64().unwrap();
-    assert!(step > 0 && step < 4_000_000, "paused at step {step}");
+    assert!((100..4_000_000).contains(&step), "paused at step {step}");
     assert!(out.join("checkpoint.bin").is_file() && out.join("final.csv").is_file());
     // The resumed run continues from the paused step.
     let o = soot(
@@ -971,18 +984,15 @@ fn ctrl_c_pauses_a_run_with_its_checkpoint_and_resume_continues_it() {
 fn ctrl_c_pauses_an_ensemble_and_resume_starts_the_members_not_started() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("e");
-    let mut args: Vec<&str> = SMALL.to_vec();
-    args.extend_from_slice(&[
+    let args = [
         "--seeds",
         "1-3",
         "--jobs",
         "1",
-        "--duration",
-        "2e-8",
         "--out",
         out.to_str().unwrap(),
-    ]);
-    let watch = out.join("seed-1").join("config.toml");
+    ];
+    let watch = out.join("seed-1").join("checkpoint.bin");
     let o = interrupt_after_start(&args, tmp.path(), &watch);
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("ensemble.csv")).unwrap();
@@ -1012,7 +1022,10 @@ fn ctrl_c_pauses_an_ensemble_and_resume_starts_the_members_not_started() {
         "{csv}"
     );
     let first = summary(&out.join("seed-1"))["steps"].as_u64().unwrap();
-    assert!(first > 20, "seed 1 resumed from its pause: {first} steps");
+    assert!(
+        first >= 120,
+        "seed 1 resumed from its pause (at 100 steps or later): {first} steps"
+    );
     assert_eq!(summary(&out.join("seed-3"))["steps"].as_u64().unwrap(), 20);
 }
 

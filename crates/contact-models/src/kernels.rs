@@ -503,20 +503,59 @@ mod tests {
 
     #[test]
     fn exp2_table_is_correctly_rounded() {
-        // 2^(j/64) squared is 2^(j/32): within 1 ulp after two roundings, and
-        // within 1 ulp of libm's exp2.
+        // Exactly, in integers: an entry t = M 2^-52 (1 <= t < 2) is 2^(j/64)
+        // correctly rounded when t - ulp/2 < 2^(j/64) < t + ulp/2, that is
+        // (2M - 1)^64 < 2^(j + 53 * 64) < (2M + 1)^64 (never equal: 2^(j/64)
+        // is irrational for 0 < j < 64). Also within 1 ulp of libm's exp2.
         for (j, &b) in EXP2_64.iter().enumerate() {
             let t = f64::from_bits(b);
             let want = (j as f64 / 64.0).exp2();
             assert!((t - want).abs() <= f64::EPSILON * want, "entry {j}");
-            if 2 * j < 64 {
-                let t2 = f64::from_bits(EXP2_64[2 * j]);
-                assert!(
-                    (t * t - t2).abs() <= 2.0 * f64::EPSILON * t2,
-                    "entry {j} squared"
-                );
+            let m = (b & ((1u64 << 52) - 1)) | (1u64 << 52);
+            assert_eq!(b >> 52, 0x3ff, "entry {j} lies in [1, 2)");
+            if j == 0 {
+                assert_eq!(m, 1u64 << 52);
+                continue;
+            }
+            let mut power = vec![0u64; (j + 53 * 64) / 64 + 1];
+            power[(j + 53 * 64) / 64] = 1u64 << ((j + 53 * 64) % 64);
+            let (lo, hi) = (pow64(2 * m - 1), pow64(2 * m + 1));
+            assert!(
+                less(&lo, &power) && less(&power, &hi),
+                "entry {j} is not correctly rounded"
+            );
+        }
+    }
+
+    /// x^64 as little-endian 64-bit limbs, by six squarings.
+    fn pow64(x: u64) -> Vec<u64> {
+        let mut v = vec![x];
+        for _ in 0..6 {
+            let mut out = vec![0u64; 2 * v.len()];
+            for (a, &va) in v.iter().enumerate() {
+                let mut carry = 0u128;
+                for (b, &vb) in v.iter().enumerate() {
+                    let t = out[a + b] as u128 + va as u128 * vb as u128 + carry;
+                    out[a + b] = t as u64;
+                    carry = t >> 64;
+                }
+                out[a + v.len()] = carry as u64;
+            }
+            v = out;
+        }
+        v
+    }
+
+    /// a < b for little-endian limbs of any lengths.
+    fn less(a: &[u64], b: &[u64]) -> bool {
+        let n = a.len().max(b.len());
+        let at = |v: &[u64], k: usize| v.get(k).copied().unwrap_or(0);
+        for k in (0..n).rev() {
+            if at(a, k) != at(b, k) {
+                return at(a, k) < at(b, k);
             }
         }
+        false
     }
 
     #[test]

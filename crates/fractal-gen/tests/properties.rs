@@ -227,29 +227,19 @@ fn errors_are_one_line() {
     }
 }
 
-/// Reading back the CSV that the CLI writes reproduces the cluster bit for bit.
+/// Reading back the CSV that the CLI writes (`analysis::io::write_csv`,
+/// read by the CLI's own reader) reproduces the cluster bit for bit.
 #[test]
 fn csv_round_trip() {
     let p = Params::new(80, 1.8, 1.4).with_seed(11).with_lognormal(1.3);
     let a = generate(&p).unwrap();
-    let mut text = String::from("x,y,z,r\n");
-    for (x, r) in a.positions.iter().zip(&a.radii) {
-        text.push_str(&format!("{:e},{:e},{:e},{:e}\n", x.x, x.y, x.z, r));
-    }
-    let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("x,y,z,r"));
-    let rows: Vec<[f64; 4]> = lines
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|s| s.parse().unwrap()).collect();
-            [v[0], v[1], v[2], v[3]]
-        })
-        .collect();
+    let text = analysis::io::write_csv(&a.positions, &a.radii);
+    let read =
+        analysis::io::parse_aggregate(&text, "agg.csv", &analysis::io::ReadOptions::default())
+            .unwrap();
     let back = fractal_gen::Aggregate {
-        positions: rows
-            .iter()
-            .map(|r| nalgebra::Vector3::new(r[0], r[1], r[2]))
-            .collect(),
-        radii: rows.iter().map(|r| r[3]).collect(),
+        positions: read.positions,
+        radii: read.radii,
     };
     assert_eq!(back, a);
     check(&back, &p);
