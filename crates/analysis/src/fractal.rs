@@ -2,6 +2,7 @@
 //! (paper Eq. 24, `N = k_f (R_g / r)^D_f`).
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 /// Fractal dimension of fresh soot used by the paper (section 2.1.6).
 pub const DEFAULT_FRACTAL_DIMENSION: f64 = 1.8;
@@ -82,18 +83,38 @@ pub fn fractal_dimension(positions: &[Vector3<f64>], radii: &[f64]) -> Option<Fr
     if rg < 3.0 * r {
         return None;
     }
-    let mut d: Vec<f64> = Vec::with_capacity(n * (n - 1) / 2);
-    for i in 0..n {
-        for j in i + 1..n {
-            d.push((positions[i] - positions[j]).norm());
-        }
-    }
-    d.sort_unstable_by(f64::total_cmp);
     const K: usize = 12;
+    let radii: Vec<f64> = (0..K)
+        .map(|k| lo * (hi / lo).powf(k as f64 / (K - 1) as f64))
+        .collect();
+    // Pairs counted into the bins between the radii, in parallel over i:
+    // memory O(K), not one distance per pair (N = 60,000 took 14 GB). The
+    // counts are integers, so the result does not depend on the threads.
+    let p = &positions[..n];
+    let bins = (0..n)
+        .into_par_iter()
+        .fold(
+            || [0u64; K + 1],
+            |mut h, i| {
+                for q in &p[i + 1..] {
+                    let d = (p[i] - q).norm();
+                    h[radii.partition_point(|&r| r <= d)] += 1;
+                }
+                h
+            },
+        )
+        .reduce(
+            || [0u64; K + 1],
+            |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+                a
+            },
+        );
     let (mut xs, mut ys) = (Vec::with_capacity(K), Vec::with_capacity(K));
-    for k in 0..K {
-        let radius = lo * (hi / lo).powf(k as f64 / (K - 1) as f64);
-        let c = d.partition_point(|&x| x < radius);
+    let mut c = 0u64;
+    for (k, &radius) in radii.iter().enumerate() {
+        // Pairs closer than radius k: those in bins 0..=k.
+        c += bins[k];
         if c > 0 {
             xs.push(radius.ln());
             ys.push((2.0 * c as f64).ln());

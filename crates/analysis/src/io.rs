@@ -244,6 +244,16 @@ pub enum ReadErrorKind {
         /// Its distance from the median centre over the largest radius.
         spread: f64,
     },
+    /// Two spheres have the same centre (a duplicated line, most often).
+    #[error("sphere {index} has the same centre as sphere {other} (line {other_line}): a duplicated line?")]
+    Coincident {
+        /// 0-based index of the later sphere.
+        index: usize,
+        /// 0-based index of the earlier one.
+        other: usize,
+        /// Its line in the file.
+        other_line: usize,
+    },
     /// Column order or unit could not be detected.
     #[error("{0}")]
     Ambiguous(String),
@@ -467,6 +477,8 @@ pub fn parse_aggregate(
         .collect();
     let radii: Vec<f64> = radii.iter().map(|&r| in_metres(r, scale, factor)).collect();
     check_spread(&positions, &radii).map_err(|(k, kind)| err(name, rows[k].0, 0, kind))?;
+    check_coincident(&positions, |k| rows[k].0)
+        .map_err(|(k, kind)| err(name, rows[k].0, 0, kind))?;
     Ok(ReadAggregate {
         positions,
         radii,
@@ -490,9 +502,55 @@ pub fn parse_aggregate(
 /// unit or stray, and sums of squares may overflow.
 pub const MAX_SPREAD: f64 = 1e6;
 
+/// The first sphere (in file order) whose centre equals an earlier one's;
+/// `line_of` gives a sphere's line. By sorting: O(N log N).
+fn check_coincident(
+    positions: &[Vector3<f64>],
+    line_of: impl Fn(usize) -> usize,
+) -> Result<(), (usize, ReadErrorKind)> {
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    // + 0.0 turns -0.0 into 0.0, which `==` already equates.
+    let key = |k: &usize| [0, 1, 2].map(|c| positions[*k][c] + 0.0);
+    order.sort_unstable_by(|a, b| {
+        let (ka, kb) = (key(a), key(b));
+        (0..3)
+            .map(|c| ka[c].total_cmp(&kb[c]))
+            .find(|o| o.is_ne())
+            .unwrap_or(a.cmp(b))
+    });
+    // Equal centres are adjacent, in index order; report the latest-placed
+    // duplicate's earliest partner, the first in file order.
+    let dup = order
+        .windows(2)
+        .filter(|w| positions[w[0]] == positions[w[1]])
+        .map(|w| (w[1], w[0]))
+        .min();
+    match dup {
+        None => Ok(()),
+        Some((index, other)) => {
+            // The earliest sphere at that centre.
+            let other = (0..other + 1)
+                .find(|&k| positions[k] == positions[index])
+                .unwrap_or(other);
+            Err((
+                index,
+                ReadErrorKind::Coincident {
+                    index,
+                    other,
+                    other_line: line_of(other),
+                },
+            ))
+        }
+    }
+}
+
 /// The sphere farthest from the median centre, with its spread, if beyond
-/// [`MAX_SPREAD`] largest radii.
-fn check_spread(positions: &[Vector3<f64>], radii: &[f64]) -> Result<(), (usize, ReadErrorKind)> {
+/// [`MAX_SPREAD`] largest radii (also for states read from elsewhere, such
+/// as a checkpoint).
+pub fn check_spread(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+) -> Result<(), (usize, ReadErrorKind)> {
     let median = |c: usize| {
         let mut v: Vec<f64> = positions.iter().map(|x| x[c]).collect();
         v.sort_unstable_by(f64::total_cmp);
@@ -715,6 +773,8 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         .map(|r| in_metres(r, scale, factor))
         .collect();
     check_spread(&positions, &radii).map_err(|(k, kind)| err(name, point_line[k], 0, kind))?;
+    check_coincident(&positions, |k| point_line[k])
+        .map_err(|(k, kind)| err(name, point_line[k], 0, kind))?;
     Ok(ReadAggregate {
         positions,
         radii,

@@ -252,6 +252,13 @@ fn gl(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64) -> f64 {
         * h
 }
 
+/// Adaptive bisection of `int_a^b f` (`whole` its 12-point estimate) to
+/// `tol`, at most `depth` levels deep and at most `budget` more pairs of
+/// Gauss-Legendre rules; the estimated error is added to `err`. The budget
+/// bounds the work where the tolerance cannot be met (a slice far thinner
+/// than its coordinates' resolution, as in a damaged state), which would
+/// otherwise double the work at every level.
+#[allow(clippy::too_many_arguments)]
 fn adaptive(
     f: &mut impl FnMut(f64) -> f64,
     a: f64,
@@ -260,17 +267,26 @@ fn adaptive(
     tol: f64,
     depth: u32,
     err: &mut f64,
+    budget: &mut u64,
 ) -> f64 {
     let m = 0.5 * (a + b);
     let (l, r) = (gl(f, a, m), gl(f, m, b));
+    *budget = budget.saturating_sub(1);
     let diff = (l + r - whole).abs();
-    if diff <= tol || depth == 0 {
+    if diff <= tol || depth == 0 || *budget == 0 {
         *err += diff;
         return l + r;
     }
-    adaptive(f, a, m, l, 0.5 * tol, depth - 1, err)
-        + adaptive(f, m, b, r, 0.5 * tol, depth - 1, err)
+    adaptive(f, a, m, l, 0.5 * tol, depth - 1, err, budget)
+        + adaptive(f, m, b, r, 0.5 * tol, depth - 1, err, budget)
 }
+
+/// Work bound of [`sliced_union_volume`], in pairs of 12-point rules: a base
+/// plus a share per slice window. The analysis tests and compacted aggregates
+/// (the benchmark's, and it shrunk to 90, 80 and 70 %) use about one pair per
+/// window, 2,575 at most in all: a hundredth of the bound.
+const SLICE_BUDGET_BASE: u64 = 20_000;
+const SLICE_BUDGET_PER_WINDOW: u64 = 200;
 
 /// Union volume of a (small) set of spheres by slicing: `int A(z) dz`. Returns the
 /// volume and the estimated quadrature error; `rel_tol` is relative to the volume.
@@ -323,6 +339,7 @@ pub(crate) fn sliced_union_volume(p: &[Vector3<f64>], r: &[f64], rel_tol: f64) -
     let tol = rel_tol * upper;
     let (mut vol, mut err) = (0.0, 0.0);
     let span = zs.last().copied().unwrap_or(0.0) - zs.first().copied().unwrap_or(0.0);
+    let mut budget = SLICE_BUDGET_BASE + SLICE_BUDGET_PER_WINDOW * zs.len() as u64;
     for w in zs.windows(2) {
         let (a, b) = (w[0], w[1]);
         if b <= a {
@@ -336,7 +353,7 @@ pub(crate) fn sliced_union_volume(p: &[Vector3<f64>], r: &[f64], rel_tol: f64) -
         };
         let whole = gl(&mut g, 0.0, 1.0);
         let part_tol = tol * (b - a) / span.max(f64::MIN_POSITIVE);
-        vol += adaptive(&mut g, 0.0, 1.0, whole, part_tol, 40, &mut err);
+        vol += adaptive(&mut g, 0.0, 1.0, whole, part_tol, 40, &mut err, &mut budget);
     }
     (vol, err)
 }

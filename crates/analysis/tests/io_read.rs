@@ -268,3 +268,35 @@ fn a_sphere_beyond_the_plausible_extent_is_named() {
         "{e}"
     );
 }
+
+/// `e` is a `Coincident` error at file line `line` naming spheres `index`
+/// and `other` (the latter at `other_line`).
+fn assert_coincident(e: &ReadError, line: usize, index: usize, other: usize, other_line: usize) {
+    assert_eq!(e.line, line, "{e}");
+    let want = ReadErrorKind::Coincident {
+        index,
+        other,
+        other_line,
+    };
+    assert_eq!(e.kind, want, "{e}");
+    assert!(e.to_string().contains("duplicated line"), "{e}");
+}
+
+#[test]
+fn a_duplicated_sphere_is_named_with_both_lines() {
+    // The third sphere repeats the first (-0 equals 0); a later fifth
+    // repeats the second: the first duplicate in file order is named.
+    let e = error("x,y,z,r\n0,5e-9,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n-0,5e-9,0,1.4e-8\n0,-1e-9,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n");
+    assert_coincident(&e, 4, 2, 0, 2);
+    // In VTK, by the point's line.
+    let vtk = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 double\n0 0 0\n2.8e-8 0 0\n0 0 0\nPOINT_DATA 3\nSCALARS radius double 1\nLOOKUP_TABLE default\n1.4e-8\n1.4e-8\n1.4e-8\n";
+    assert_coincident(&error(vtk), 8, 2, 0, 6);
+    // Touching and overlapping spheres are fine.
+    let a = parse_aggregate(
+        "x,y,z,r\n0,0,0,1.4e-8\n1e-9,0,0,1.4e-8\n",
+        "ok.csv",
+        &opts(),
+    )
+    .unwrap();
+    assert_eq!(a.positions.len(), 2);
+}

@@ -216,12 +216,40 @@ fn summary_json(s: &Summary) -> Value {
     json!({"n": s.n, "mean": f(s.mean), "sd": f(s.sd), "ci95_low": f(s.ci95_low), "ci95_high": f(s.ci95_high)})
 }
 
+/// Overlaps deeper than this fraction of the smaller radius get a note: the
+/// restructuring guard's default bound (`guard.max_overlap`), which a
+/// sintered aggregate stays within; beyond it a sphere is most likely
+/// misplaced or duplicated. Sintered and compacted aggregates overlap
+/// legitimately, so it is a note, not an error.
+const DEEP_OVERLAP: f64 = 0.5;
+
+/// Say on stderr which pair of `file` overlaps deepest, if beyond [`DEEP_OVERLAP`].
+fn note_deep_overlap(file: &Path, pos: &[nalgebra::Vector3<f64>], radii: &[f64]) {
+    let worst = analysis::neighbour_pairs(pos, radii, 0.0)
+        .into_iter()
+        .map(|(i, j)| {
+            let ov = radii[i] + radii[j] - (pos[j] - pos[i]).norm();
+            (ov / radii[i].min(radii[j]), i, j)
+        })
+        .fold((0.0, 0, 0), |a, b| if b.0 > a.0 { b } else { a });
+    if worst.0 > DEEP_OVERLAP {
+        eprintln!(
+            "note: {}: spheres {} and {} overlap by {:.3} of the smaller radius (more than {DEEP_OVERLAP}: misplaced or duplicated?)",
+            file.display(),
+            worst.1,
+            worst.2,
+            worst.0
+        );
+    }
+}
+
 /// Run `soot analyze`.
 pub fn run(args: Args) -> Result<(), CliError> {
     let cfg = resolve(args)?;
     let mut results: Vec<(String, String, Morphology)> = Vec::with_capacity(cfg.files.len());
     for f in &cfg.files {
         let a = read_aggregate(f, &cfg.read).map_err(|e| CliError::usage(e.to_string()))?;
+        note_deep_overlap(f, &a.positions, &a.radii);
         let m = analyze(&a.positions, &a.radii, &cfg.analysis)
             .map_err(|e| CliError::usage(format!("{}: {e}", f.display())))?;
         results.push((f.display().to_string(), a.detected.to_string(), m));

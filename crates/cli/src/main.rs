@@ -53,12 +53,24 @@ fn simd_note() {
 }
 
 fn main() -> ExitCode {
+    use std::any::TypeId;
     // Negative numbers are values, not flags: `--dt -1` then reaches the
-    // parameter checks and gets their message ("must be > 0").
+    // parameter checks and gets their message ("must be > 0"). A numeric
+    // option takes any value starting with a hyphen, since clap's own test
+    // for a negative number refuses a signed exponent (`--radius -1e-8`);
+    // a flag given in its place then fails as a number, naming the option.
+    let numeric = [
+        TypeId::of::<f64>(),
+        TypeId::of::<u64>(),
+        TypeId::of::<u32>(),
+        TypeId::of::<usize>(),
+    ];
     let command = Cli::command().mut_subcommands(|sub| {
         sub.mut_args(|a| {
             let values = a.get_action().takes_values();
-            a.allow_negative_numbers(values)
+            let is_numeric = numeric.iter().any(|t| a.get_value_parser().type_id() == *t);
+            let hyphen = a.is_allow_hyphen_values_set() || (values && is_numeric);
+            a.allow_negative_numbers(values).allow_hyphen_values(hyphen)
         })
     });
     let parsed = command

@@ -60,7 +60,12 @@ pub struct Args {
     pub jitter: Option<f64>,
     /// Run an ensemble, one member per seed (e.g. 1-8 or 1,3,10-12), each in
     /// DIR/seed-S, with ensemble.csv and ensemble.json over them.
-    #[arg(long, value_name = "LIST", conflicts_with_all = ["seed", "resume"])]
+    #[arg(
+        long,
+        value_name = "LIST",
+        conflicts_with_all = ["seed", "resume"],
+        allow_hyphen_values = true
+    )]
     pub seeds: Option<String>,
     /// Members run at once in an ensemble (default: the number of cores).
     #[arg(long, value_name = "N")]
@@ -330,6 +335,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
+    }
+    if args.jobs.is_some() {
+        eprintln!("note: --jobs sets how many members of an ensemble (--seeds) run at once; a single run uses one thread");
     }
     // Validate everything that can be checked without the aggregate before creating a folder.
     let out = out_dir(&args, &cfg, None)?;

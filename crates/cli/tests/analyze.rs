@@ -220,3 +220,42 @@ fn reads_vtk() {
     assert!((v["convexity_3d"].as_f64().unwrap() - (8.0 / 3.0) / (2.0 + 4.0 / 3.0)).abs() < 1e-12);
     assert!(v["fractal_dimension"].is_null());
 }
+
+/// A duplicated sphere is refused with both lines; a sphere sunk almost into
+/// another is analysed, with a note naming the pair.
+#[test]
+fn duplicated_spheres_are_refused_and_deep_overlaps_noted() {
+    let dir = tempfile::tempdir().unwrap();
+    let dup = dir.path().join("dup.csv");
+    std::fs::write(
+        &dup,
+        "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n0,0,0,1.4e-8\n",
+    )
+    .unwrap();
+    let o = soot(&["analyze", dup.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("dup.csv:4:0: sphere 2 has the same centre as sphere 0 (line 2)"),
+        "{e}"
+    );
+    let deep = dir.path().join("deep.csv");
+    std::fs::write(
+        &deep,
+        "x,y,z,r\n0,0,0,1.4e-8\n1e-9,0,0,1.4e-8\n2.9e-8,0,0,1.4e-8\n",
+    )
+    .unwrap();
+    let o = soot(&["analyze", "--json", deep.to_str().unwrap()]);
+    json(&o);
+    let e = String::from_utf8_lossy(&o.stderr);
+    // (2 r - 1 nm) / r = 1.929.
+    assert!(
+        e.contains("spheres 0 and 1 overlap by 1.929 of the smaller radius"),
+        "{e}"
+    );
+    // Touching chains get no note.
+    let chain = dir.path().join("chain.csv");
+    std::fs::write(&chain, chain_csv(5)).unwrap();
+    let o = soot(&["analyze", chain.to_str().unwrap()]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("overlap by"));
+}

@@ -23,6 +23,22 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The x of line `line` (0-based, the header is 0) of a CSV the program wrote.
+fn first_x(csv: &str, line: usize) -> f64 {
+    let row = csv.lines().nth(line).expect("the line");
+    row.split(',').next().unwrap().parse().unwrap()
+}
+
+/// `o` was refused as a usage error (exit 2) with `needle` in its message.
+fn refused(o: &Output, needle: &str) {
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
+    assert!(
+        stderr(o).contains(needle),
+        "{needle:?} not in {}",
+        stderr(o)
+    );
+}
+
 fn ok(o: &Output) {
     assert!(
         o.status.success(),
@@ -404,8 +420,26 @@ fn print_config_is_complete_toml_that_round_trips() {
 #[test]
 fn malformed_config_gives_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &[&str]); 4] = [
+    let cases: [(&str, &[&str]); 9] = [
         ("[restructuring]\ndtt = 1e-15\n", &["dtt", "bad.toml"]),
+        // Impossible values named as such, not as their consequences (an
+        // absurd dt to suggest).
+        (
+            "[particle]\nradius = 1e-30\n",
+            &["radii (1e-30 m, particle.radius) are outside 1e-10 to 1e-3 m"],
+        ),
+        (
+            "[particle]\ndensity = 1e-300\n",
+            &["critical time step is 0e0 s", "particle.density"],
+        ),
+        (
+            "[friction]\nk_n = 1e300\n",
+            &["critical time step is 0e0 s", "stiffest 1e300 N/m"],
+        ),
+        // Refused without necks too (the default necking is 0), where the
+        // bond model is not built.
+        ("[bond]\nk_n = nan\n", &["bond.k_n = NaN"]),
+        ("[bond]\nk_r = -1e5\n", &["bond.k_r"]),
         ("[capillary]\npsi = \"strong\"\n", &["psi", "bad.toml"]),
         ("[restructuring\n", &["bad.toml"]),
         (
@@ -430,18 +464,51 @@ fn malformed_config_gives_clear_errors() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("/nonexistent/x.toml"));
     // Negative values are values, and get the parameter's own message.
-    for (flag, needle) in [("--dt", "restructuring.dt"), ("--psi", "capillary.psi")] {
-        let o = soot(&[flag, "-1", "--quiet"], tmp.path());
+    for (flag, value, needle) in [
+        ("--dt", "-1", "restructuring.dt"),
+        ("--dt", "-1e-15", "restructuring.dt"),
+        ("--psi", "-1", "capillary.psi"),
+        ("--seeds", "-3-2", "--seeds"),
+    ] {
+        let o = soot(&[flag, value, "--quiet"], tmp.path());
         assert_eq!(o.status.code(), Some(2), "{flag}: {}", stderr(&o));
-        assert!(stderr(&o).contains(needle), "{flag}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(needle),
+            "{flag} {value}: {}",
+            stderr(&o)
+        );
     }
+    // A signed exponent too, where clap's negative-number test fails.
+    let o = Command::new(env!("CARGO_BIN_EXE_soot"))
+        .args([
+            "generate", "--n", "20", "--radius", "-1e-8", "--out", "x.csv",
+        ])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--radius: must be finite and positive"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
 fn malformed_aggregate_file_gives_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &str); 4] = [
+    let cases: [(&str, &str); 6] = [
         ("x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0\n", "missing column"),
+        // Millimetres read as metres: the radius is named, with the unit
+        // it was read in, not the Verlet radius it overflows.
+        (
+            "x,y,z,r\n0,0,0,1.4e-5\n2.8e-5,0,0,1.4e-5\n",
+            "agg.csv read as CSV, x y z r (from header), metres (detected)), is too large",
+        ),
+        (
+            "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n0,0,0,1.4e-8\n",
+            "duplicated line",
+        ),
         (
             "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n0,1e300,0,1.4e-8\n",
             "radii from the aggregate's centre",
@@ -849,15 +916,7 @@ fn ensemble_input_errors_and_failed_members_are_reported() {
     let initial =
         |s: u64| std::fs::read_to_string(jittered.join(format!("seed-{s}/initial.csv"))).unwrap();
     assert_ne!(initial(1), initial(2));
-    let x: f64 = initial(1)
-        .lines()
-        .nth(2)
-        .unwrap()
-        .split(',')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let x = first_x(&initial(1), 2);
     assert!(x != 2.8e-8 && (x - 2.8e-8).abs() <= 1.4e-14, "{x:e}");
     for bad in ["--jitter=-1e-6", "--jitter=0.01", "--jitter=NaN"] {
         let o = run_small(&[bad], &tmp.path().join("bad"));
@@ -1081,4 +1140,55 @@ fn the_reference_parameter_file_is_a_valid_config() {
     let o = soot(&["--config", path.to_str().unwrap(), "--quiet"], tmp.path());
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("aggregate.n = 41"), "{}", stderr(&o));
+}
+
+/// `--resume` refuses a checkpoint copied in from another run (its outputs
+/// would land next to this run's config.toml and initial.csv) and a state
+/// with a stray coordinate (which a file's aggregate could not have: it
+/// would run, or stall the analysis), each naming the file.
+#[test]
+fn resume_refuses_a_foreign_or_implausible_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    ok(&run_small(&["--max-steps", "5"], &a));
+    ok(&run_small(&["--max-steps", "5", "--seed", "2"], &b));
+    let ck = a.join("checkpoint.bin");
+    let mine = std::fs::read(&ck).unwrap();
+    std::fs::copy(b.join("checkpoint.bin"), &ck).unwrap();
+    let resume = || soot(&["--resume", a.to_str().unwrap(), "--quiet"], tmp.path());
+    refused(&resume(), "belongs to another run");
+    // The run's own checkpoint, with the x of its first sphere (as final.csv
+    // has it, to the bit) moved 1 m away and the checksum made to match:
+    // the version-2 layout is the magic, the bincode payload, then the
+    // payload's FNV-1a hash.
+    let csv = std::fs::read_to_string(a.join("final.csv")).unwrap();
+    let x = first_x(&csv, 1);
+    let (magic, rest) = mine.split_at(8);
+    let mut payload = rest[..rest.len() - 8].to_vec();
+    let at = payload
+        .windows(8)
+        .position(|w| w == x.to_le_bytes())
+        .expect("the coordinate in the checkpoint");
+    payload[at..at + 8].copy_from_slice(&(x + 1.0).to_le_bytes());
+    let hash = payload.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &c| {
+        (h ^ c as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    let forged = [magic, &payload, &hash.to_le_bytes()].concat();
+    std::fs::write(&ck, forged).unwrap();
+    refused(
+        &resume(),
+        "checkpoint.bin: damaged checkpoint: sphere 0 lies",
+    );
+    // The genuine one resumes.
+    std::fs::write(&ck, mine).unwrap();
+    ok(&soot(
+        &[
+            "--resume",
+            a.to_str().unwrap(),
+            "--max-steps",
+            "5",
+            "--quiet",
+        ],
+        tmp.path(),
+    ));
 }

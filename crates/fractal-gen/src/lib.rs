@@ -206,6 +206,16 @@ impl Params {
                 format!("must be finite and positive, got {}", self.radius),
             );
         }
+        if !(RADIUS_RANGE.0..=RADIUS_RANGE.1).contains(&self.radius) {
+            return bad(
+                "radius",
+                format!(
+                    "must be between {:e} and {:e} m (the cubes and squares of lengths the \
+                     generator sums would underflow or overflow), got {:e}",
+                    RADIUS_RANGE.0, RADIUS_RANGE.1, self.radius
+                ),
+            );
+        }
         if let Some(LogNormalRadii { sigma_g }) = self.polydispersity {
             if !sigma_g.is_finite() || !(1.0..=4.0).contains(&sigma_g) {
                 return bad(
@@ -220,6 +230,11 @@ impl Params {
 
 /// Largest accepted `N`.
 pub const MAX_N: usize = 10_000_000;
+
+/// Accepted primary radii, m: far beyond any particle, and far inside f64's
+/// range for the radii cubed (mass weights) and the squared distances of an
+/// aggregate of [`MAX_N`] spheres (1e-300 and 1e300 produced NaN coordinates).
+pub const RADIUS_RANGE: (f64, f64) = (1e-30, 1e30);
 
 /// Why no aggregate was produced. `param` names the parameter to change.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

@@ -139,6 +139,8 @@ fn invalid_parameters_name_the_parameter() {
         (Params::new(10, 1.8, f64::INFINITY), "kf"),
         (Params::new(10, 1.8, 1.4).with_radius(0.0), "radius"),
         (Params::new(10, 1.8, 1.4).with_radius(f64::NAN), "radius"),
+        (Params::new(10, 1.8, 1.4).with_radius(1e100), "radius"),
+        (Params::new(10, 1.8, 1.4).with_radius(1e-150), "radius"),
         (Params::new(10, 1.8, 1.4).with_lognormal(0.9), "sigma_g"),
         (
             Params::new(10, 1.8, 1.4).with_lognormal(f64::NAN),
@@ -152,6 +154,26 @@ fn invalid_parameters_name_the_parameter() {
                 assert!(!reason.contains('\n'));
             }
             other => panic!("{p:?}: expected InvalidParam({name}), got {other:?}"),
+        }
+    }
+}
+
+/// Every radius in the accepted range gives finite coordinates, at its ends too.
+#[test]
+fn radii_at_the_ends_of_the_range_give_finite_aggregates() {
+    let (lo, hi) = fractal_gen::RADIUS_RANGE;
+    for r in [lo, 1.4e-8, hi] {
+        for p in [
+            Params::new(60, 1.8, 1.4).with_radius(r),
+            Params::new(60, 1.8, 1.4).with_radius(r).with_lognormal(2.0),
+        ] {
+            let a = generate(&p).unwrap();
+            assert!(
+                a.positions.iter().all(|x| x.iter().all(|c| c.is_finite()))
+                    && a.radii.iter().all(|x| x.is_finite() && *x > 0.0),
+                "radius {r:e}"
+            );
+            check(&a, &p);
         }
     }
 }

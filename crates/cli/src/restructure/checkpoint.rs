@@ -128,6 +128,26 @@ pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
 /// Read and decode the checkpoint of the run in `dir`; errors name the file.
 pub fn load(dir: &Path) -> Result<Checkpoint, String> {
     let path = dir.join(FILE);
+    if !path.exists() {
+        // A run that completed without checkpoints has its summary only.
+        let summary = std::fs::read_to_string(dir.join("summary.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        if let Some(s) = summary {
+            let stop = &s["stop"];
+            let how = if stop["complete"] == true {
+                "it is complete"
+            } else {
+                "it stopped without one"
+            };
+            return Err(format!(
+                "{}: no {FILE} to resume from: {how} ({}, step {}; see summary.json)",
+                dir.display(),
+                stop["reason"].as_str().unwrap_or("unknown reason"),
+                s["steps"]
+            ));
+        }
+    }
     let bytes = std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     decode(&bytes, &path)
 }

@@ -60,6 +60,11 @@ fn load_aggregate(cfg: &Config) -> Result<Start, CliError> {
                 agg.detected,
                 agg.positions.len()
             );
+            check_radii(
+                &agg.radii,
+                cfg,
+                &format!("{} read as {}", path.display(), agg.detected),
+            )?;
             Ok(Start {
                 pos: agg.positions,
                 radii: agg.radii,
@@ -73,6 +78,7 @@ fn load_aggregate(cfg: &Config) -> Result<Start, CliError> {
             let params = fractal_gen::Params::new(a.n, a.df, a.kf)
                 .with_seed(cfg.restructuring.seed)
                 .with_radius(cfg.particle.radius);
+            check_radii(&[cfg.particle.radius], cfg, "particle.radius")?;
             let agg = fractal_gen::generate(&params)
                 .map_err(|e| CliError::usage(format!("cannot generate the aggregate: {e}")))?;
             let detail = format!(
@@ -96,11 +102,14 @@ fn load_aggregate(cfg: &Config) -> Result<Start, CliError> {
 fn build_models(cfg: &Config, with_bonds: bool) -> Result<Vec<Box<dyn PairModel>>, CliError> {
     let bad = |e: contact_models::ParamError| CliError::usage(format!("invalid parameter {e}"));
     let mut models: Vec<Box<dyn PairModel>> = Vec::new();
+    // Every model is constructed, so its parameters are validated, even where
+    // the scene leaves it out (no necks, or a zero Hamaker constant or psi):
+    // a run's config.toml never holds a value that would be refused.
+    let bond = ElasticBond::new(cfg.bond.params()).map_err(bad)?;
     if with_bonds {
-        models.push(Box::new(ElasticBond::new(cfg.bond.params()).map_err(bad)?));
+        models.push(Box::new(bond));
     }
     models.push(Box::new(LudingFriction::new(cfg.friction).map_err(bad)?));
-    // Construct even the disabled ones so their parameters are validated.
     let vdw = Hamaker::new(cfg.vdw).map_err(bad)?;
     if cfg.vdw.hamaker_particle > 0.0 {
         models.push(Box::new(vdw));
@@ -159,6 +168,21 @@ fn floor2(x: f64) -> f64 {
 /// damping- and network-aware estimate), or a usage error suggesting a safe
 /// dt when `dt` exceeds it and `force` is off.
 fn check_dt(scene: &Scene, p: &Particles, dt: f64, force: bool) -> Result<f64, CliError> {
+    // A limit below any usable step means parameters out of range (springs
+    // far too stiff for the particles' mass), not a dt to suggest.
+    let critical = scene.critical_dt(p, &VelocityVerlet);
+    // NaN counts as below too.
+    if critical.is_nan() || critical < MIN_CRITICAL_DT {
+        let k = scene.stiffness();
+        let stiffest = k.normal.max(k.tangential).max(k.rolling).max(k.torsion);
+        let lightest = p.mass.iter().copied().fold(f64::INFINITY, f64::min);
+        return Err(CliError::usage(format!(
+            "the critical time step is {critical:e} s, below {MIN_CRITICAL_DT:e} s: no time step \
+             can integrate these springs (stiffest {stiffest:e} N/m) on these particles (lightest \
+             {lightest:e} kg); check the stiffnesses ([friction], [bond]) and particle.density \
+             and the radii"
+        )));
+    }
     match scene.check_time_step(p, &VelocityVerlet, dt) {
         Ok(critical) => Ok(critical),
         Err(CoreError::TimeStepTooLarge { critical, .. }) if force => Ok(critical),
@@ -168,6 +192,46 @@ fn check_dt(scene: &Scene, p: &Particles, dt: f64, force: bool) -> Result<f64, C
         ))),
         Err(e) => Err(CliError::usage(format!("restructuring.{e}"))),
     }
+}
+
+/// Smallest critical time step a run may have, s: a millionth of the paper's
+/// limit (about 1.5e-13 s) and 1e7 times below any step a run of this
+/// program has used; below it a stiffness, the density or the radii are out
+/// of range.
+const MIN_CRITICAL_DT: f64 = 1e-20;
+
+/// Primary radii a scene accepts, m: from an atom to a millimetre. Outside,
+/// the radii are almost surely in the wrong unit.
+const RADIUS_RANGE: (f64, f64) = (1e-10, 1e-3);
+
+/// The aggregate's radii against [`RADIUS_RANGE`] and against the Verlet
+/// radius, which must exceed the diameter (the frictional contact's range):
+/// errors that name the radius, its unit and where it came from, rather than
+/// the scene's consequences (a Verlet radius too small, an absurd dt).
+fn check_radii(radii: &[f64], cfg: &Config, source: &str) -> Result<(), CliError> {
+    let r_max = radii.iter().copied().fold(0.0f64, f64::max);
+    let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
+    let (lo, hi) = RADIUS_RANGE;
+    if !(r_min >= lo && r_max <= hi) {
+        let radii = if r_min == r_max {
+            format!("{r_min:e} m")
+        } else {
+            format!("{r_min:e} to {r_max:e} m")
+        };
+        return Err(CliError::usage(format!(
+            "the aggregate's radii ({radii}, {source}) are outside {lo:e} to {hi:e} m: a wrong \
+             unit? (check [aggregate] units, or particle.radius)"
+        )));
+    }
+    let rv = cfg.neighbor_list.verlet_radius;
+    if 2.0 * r_max >= rv {
+        return Err(CliError::usage(format!(
+            "the aggregate's largest radius, {r_max:e} m ({source}), is too large for \
+             neighbor_list.verlet_radius = {rv:e} m, which must exceed the diameter: check \
+             the unit ([aggregate] units) or raise the Verlet radius"
+        )));
+    }
+    Ok(())
 }
 
 /// Largest overlap of listed pairs as a fraction of the smaller radius, with the pair.
@@ -762,13 +826,34 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
     let cfg = cfg
         .resolve()
         .map_err(|e| CliError::usage(format!("{}: {e}", name.display())))?;
+    // A checkpoint copied in from another run would write its outputs next
+    // to this run's config.toml and initial.csv.
+    let here = dir.join("config.toml");
+    if let Ok(text) = std::fs::read_to_string(&here) {
+        let same = toml::from_str::<Config>(&text)
+            .ok()
+            .and_then(|c| c.resolve().ok())
+            .is_some_and(|c| c == cfg);
+        if !same {
+            return Err(CliError::usage(format!(
+                "{}: the checkpoint belongs to another run: its configuration differs from {} \
+                 (was it copied from another directory?)",
+                name.display(),
+                here.display()
+            )));
+        }
+    }
     let p = ck.particles;
-    p.check()
-        .map_err(|e| CliError::usage(format!("{}: damaged checkpoint: {e}", name.display())))?;
+    let damaged =
+        |e: String| CliError::usage(format!("{}: damaged checkpoint: {e}", name.display()));
+    p.check().map_err(|e| damaged(e.to_string()))?;
+    // The bounds a file's aggregate must meet (a forged or damaged state
+    // with a stray coordinate would otherwise run, or stall the analysis).
+    analysis::io::check_spread(&p.pos, &p.radius).map_err(|(_, e)| damaged(e.to_string()))?;
     let mut scene = build_scene(&cfg, ck.scene.bonds.clone(), &p)?;
     scene
         .restore(ck.scene, &p)
-        .map_err(|e| CliError::usage(format!("{}: damaged checkpoint: {e}", name.display())))?;
+        .map_err(|e| damaged(e.to_string()))?;
     let dt_crit = scene.critical_dt(&p, &VelocityVerlet);
     let total = cfg.total_steps();
     if opts.log {
