@@ -245,7 +245,7 @@ pub enum ReadErrorKind {
         spread: f64,
     },
     /// Two spheres have the same centre (a duplicated line, most often).
-    #[error("sphere {index} has the same centre as sphere {other} (line {other_line}): a duplicated line?")]
+    #[error("sphere {index} has the same centre as sphere {other} (line {other_line}): a duplicated or misplaced sphere?")]
     Coincident {
         /// 0-based index of the later sphere.
         index: usize,

@@ -279,7 +279,10 @@ fn assert_coincident(e: &ReadError, line: usize, index: usize, other: usize, oth
         other_line,
     };
     assert_eq!(e.kind, want, "{e}");
-    assert!(e.to_string().contains("duplicated line"), "{e}");
+    assert!(
+        e.to_string().contains("duplicated or misplaced sphere"),
+        "{e}"
+    );
 }
 
 #[test]

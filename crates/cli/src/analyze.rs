@@ -243,6 +243,20 @@ fn note_deep_overlap(file: &Path, pos: &[nalgebra::Vector3<f64>], radii: &[f64])
     }
 }
 
+/// Say on stderr when `file`'s radii lie outside 1e-10 to 1e-3 m (where
+/// `soot restructure` refuses them): a wrong or misdetected unit, most
+/// likely. The geometry does not depend on the unit, so it is a note.
+fn note_radius_range(file: &Path, radii: &[f64], detected: &str) {
+    let lo = radii.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = radii.iter().copied().fold(0.0f64, f64::max);
+    if lo < 1e-10 || hi > 1e-3 {
+        eprintln!(
+            "note: {}: radii {lo:e} to {hi:e} m, outside 1e-10 to 1e-3 m: is the unit right? ({detected}; --scale sets it)",
+            file.display()
+        );
+    }
+}
+
 /// Run `soot analyze`.
 pub fn run(args: Args) -> Result<(), CliError> {
     let cfg = resolve(args)?;
@@ -250,6 +264,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     for f in &cfg.files {
         let a = read_aggregate(f, &cfg.read).map_err(|e| CliError::usage(e.to_string()))?;
         note_deep_overlap(f, &a.positions, &a.radii);
+        note_radius_range(f, &a.radii, &a.detected.to_string());
         let m = analyze(&a.positions, &a.radii, &cfg.analysis)
             .map_err(|e| CliError::usage(format!("{}: {e}", f.display())))?;
         results.push((f.display().to_string(), a.detected.to_string(), m));

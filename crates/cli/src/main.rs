@@ -9,6 +9,7 @@ mod output;
 mod restructure;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use std::ffi::OsString;
 use std::process::ExitCode;
 
 /// Discrete-element simulator of soot-aggregate mechanics.
@@ -52,29 +53,54 @@ fn simd_note() {
     }
 }
 
+/// `args` with each value that starts with a hyphen and a digit or a dot
+/// (`-1e-8`, `-3-2`) joined to the long option before it that takes a value
+/// (`--radius=-1e-8`): clap's own test for a negative number refuses a
+/// signed exponent and ranges, and would take them for short flags.
+fn join_negative_values(command: &clap::Command, args: Vec<OsString>) -> Vec<OsString> {
+    let mut sub: Option<&clap::Command> = None;
+    let mut out: Vec<OsString> = Vec::with_capacity(args.len());
+    let mut it = args.into_iter().peekable();
+    while let Some(arg) = it.next() {
+        let text = arg.to_string_lossy().into_owned();
+        if sub.is_none() {
+            sub = command.find_subcommand(&text);
+        }
+        let takes_value = text
+            .strip_prefix("--")
+            .filter(|name| !name.contains('='))
+            .and_then(|name| sub?.get_arguments().find(|a| a.get_long() == Some(name)))
+            .is_some_and(|a| a.get_action().takes_values());
+        let negative = |v: &OsString| {
+            let v = v.to_string_lossy();
+            let mut c = v.chars();
+            c.next() == Some('-') && c.next().is_some_and(|d| d.is_ascii_digit() || d == '.')
+        };
+        match it.peek() {
+            Some(v) if takes_value && negative(v) => {
+                let mut joined = arg;
+                joined.push("=");
+                joined.push(it.next().unwrap());
+                out.push(joined);
+            }
+            _ => out.push(arg),
+        }
+    }
+    out
+}
+
 fn main() -> ExitCode {
-    use std::any::TypeId;
     // Negative numbers are values, not flags: `--dt -1` then reaches the
-    // parameter checks and gets their message ("must be > 0"). A numeric
-    // option takes any value starting with a hyphen, since clap's own test
-    // for a negative number refuses a signed exponent (`--radius -1e-8`);
-    // a flag given in its place then fails as a number, naming the option.
-    let numeric = [
-        TypeId::of::<f64>(),
-        TypeId::of::<u64>(),
-        TypeId::of::<u32>(),
-        TypeId::of::<usize>(),
-    ];
+    // parameter checks and gets their message ("must be > 0").
     let command = Cli::command().mut_subcommands(|sub| {
         sub.mut_args(|a| {
             let values = a.get_action().takes_values();
-            let is_numeric = numeric.iter().any(|t| a.get_value_parser().type_id() == *t);
-            let hyphen = a.is_allow_hyphen_values_set() || (values && is_numeric);
-            a.allow_negative_numbers(values).allow_hyphen_values(hyphen)
+            a.allow_negative_numbers(values)
         })
     });
+    let args = join_negative_values(&command, std::env::args_os().collect());
     let parsed = command
-        .try_get_matches()
+        .try_get_matches_from(args)
         .and_then(|m| Cli::from_arg_matches(&m));
     let cli = match parsed {
         Ok(cli) => cli,

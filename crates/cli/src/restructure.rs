@@ -60,12 +60,7 @@ pub struct Args {
     pub jitter: Option<f64>,
     /// Run an ensemble, one member per seed (e.g. 1-8 or 1,3,10-12), each in
     /// DIR/seed-S, with ensemble.csv and ensemble.json over them.
-    #[arg(
-        long,
-        value_name = "LIST",
-        conflicts_with_all = ["seed", "resume"],
-        allow_hyphen_values = true
-    )]
+    #[arg(long, value_name = "LIST", conflicts_with_all = ["seed", "resume"])]
     pub seeds: Option<String>,
     /// Members run at once in an ensemble (default: the number of cores).
     #[arg(long, value_name = "N")]
@@ -277,6 +272,13 @@ fn out_dir(args: &Args, cfg: &Config, seeds: Option<&[u64]>) -> Result<PathBuf, 
     ))
 }
 
+/// Say that `--jobs` does nothing for a single run.
+fn note_jobs(args: &Args) {
+    if args.jobs.is_some() {
+        eprintln!("note: --jobs sets how many members of an ensemble (--seeds) run at once; a single run uses one thread");
+    }
+}
+
 /// Run `soot restructure`.
 pub fn run(args: Args) -> Result<(), CliError> {
     let opts = run::RunOptions {
@@ -306,6 +308,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             print!("{}", ck.config_toml);
             return Ok(());
         }
+        note_jobs(&args);
         return run::resume(ck, dir, &opts);
     }
     let (base, extras) = read_config(&args)?;
@@ -336,9 +339,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
-    if args.jobs.is_some() {
-        eprintln!("note: --jobs sets how many members of an ensemble (--seeds) run at once; a single run uses one thread");
-    }
+    note_jobs(&args);
     // Validate everything that can be checked without the aggregate before creating a folder.
     let out = out_dir(&args, &cfg, None)?;
     let result = run::start(cfg, &out, &opts);

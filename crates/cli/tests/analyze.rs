@@ -253,9 +253,19 @@ fn duplicated_spheres_are_refused_and_deep_overlaps_noted() {
         e.contains("spheres 0 and 1 overlap by 1.929 of the smaller radius"),
         "{e}"
     );
+    // Radii no particle has: a note on the unit.
+    let tiny = dir.path().join("tiny.csv");
+    std::fs::write(&tiny, "x,y,z,r\n0,0,0,1e-30\n2e-30,0,0,1e-30\n").unwrap();
+    let o = soot(&["analyze", tiny.to_str().unwrap()]);
+    assert!(o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("radii 1e-30 to 1e-30 m, outside 1e-10 to 1e-3 m"),
+        "{e}"
+    );
     // Touching chains get no note.
     let chain = dir.path().join("chain.csv");
     std::fs::write(&chain, chain_csv(5)).unwrap();
     let o = soot(&["analyze", chain.to_str().unwrap()]);
-    assert!(!String::from_utf8_lossy(&o.stderr).contains("overlap by"));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("note"));
 }

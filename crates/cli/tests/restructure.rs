@@ -503,11 +503,11 @@ fn malformed_aggregate_file_gives_clear_errors() {
         // it was read in, not the Verlet radius it overflows.
         (
             "x,y,z,r\n0,0,0,1.4e-5\n2.8e-5,0,0,1.4e-5\n",
-            "agg.csv read as CSV, x y z r (from header), metres (detected)), is too large",
+            "must exceed the largest diameter, 2.8e-5 m (radius 1.4e-5 m, /",
         ),
         (
             "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n0,0,0,1.4e-8\n",
-            "duplicated line",
+            "duplicated or misplaced sphere",
         ),
         (
             "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n0,1e300,0,1.4e-8\n",
@@ -1179,8 +1179,16 @@ fn resume_refuses_a_foreign_or_implausible_checkpoint() {
         &resume(),
         "checkpoint.bin: damaged checkpoint: sphere 0 lies",
     );
-    // The genuine one resumes.
+    // The genuine one resumes, but not without the config.toml that ties it
+    // to the initial.csv beside it.
     std::fs::write(&ck, mine).unwrap();
+    let config = std::fs::read(a.join("config.toml")).unwrap();
+    std::fs::remove_file(a.join("config.toml")).unwrap();
+    refused(
+        &resume(),
+        "config.toml is missing, so the checkpoint cannot be matched",
+    );
+    std::fs::write(a.join("config.toml"), config).unwrap();
     ok(&soot(
         &[
             "--resume",

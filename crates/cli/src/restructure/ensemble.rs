@@ -176,6 +176,14 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError
             done += summary.map_or(0, |s| s.steps);
             Task::Resume
         } else {
+            if let Some(s) = summary.filter(|s| s.steps > 0) {
+                eprintln!(
+                    "note: {}: no {} although it ran {} steps; starting it again from step 0",
+                    dir.display(),
+                    checkpoint::FILE,
+                    s.steps
+                );
+            }
             Task::Start(Box::new(cfg))
         };
         tasks.push((m.seed, task));

@@ -225,10 +225,16 @@ fn check_radii(radii: &[f64], cfg: &Config, source: &str) -> Result<(), CliError
     }
     let rv = cfg.neighbor_list.verlet_radius;
     if 2.0 * r_max >= rv {
+        let unexpected = if cfg.aggregate.file.is_some() {
+            "check the file's unit ([aggregate] units)"
+        } else {
+            "lower particle.radius"
+        };
         return Err(CliError::usage(format!(
-            "the aggregate's largest radius, {r_max:e} m ({source}), is too large for \
-             neighbor_list.verlet_radius = {rv:e} m, which must exceed the diameter: check \
-             the unit ([aggregate] units) or raise the Verlet radius"
+            "neighbor_list.verlet_radius = {rv:e} m must exceed the largest diameter, {:e} m \
+             (radius {r_max:e} m, {source}): raise the Verlet radius, or if that radius is \
+             unexpected, {unexpected}",
+            2.0 * r_max
         )));
     }
     Ok(())
@@ -829,6 +835,16 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
     // A checkpoint copied in from another run would write its outputs next
     // to this run's config.toml and initial.csv.
     let here = dir.join("config.toml");
+    if !here.exists() && dir.join("initial.csv").exists() {
+        return Err(CliError::usage(format!(
+            "{}: {} is missing, so the checkpoint cannot be matched to the run whose \
+             initial.csv is there; restore it (`--resume {} --print-config` prints the \
+             checkpoint's own)",
+            name.display(),
+            here.display(),
+            dir.display()
+        )));
+    }
     if let Ok(text) = std::fs::read_to_string(&here) {
         let same = toml::from_str::<Config>(&text)
             .ok()
