@@ -102,6 +102,9 @@ fn from_warm_state(p: &mut Particles, sc: &mut Scene, iters: u64) -> Duration {
 
 /// One neighbour-list build (Verlet radius 70 nm) of the scenes above: the
 /// list is rebuilt every 20 steps, so a twentieth of this is in each step.
+/// `binned`: a fresh list, which bins the particles into cells to find its
+/// reservoir; `filtered`: a list whose reservoir still covers the positions,
+/// as at nearly every scheduled rebuild of a run.
 fn bench_list_build(c: &mut Criterion) {
     let mut g = c.benchmark_group("list_build");
     for (name, (pos, _)) in [
@@ -115,7 +118,16 @@ fn bench_list_build(c: &mut Criterion) {
             g.sample_size(20);
         }
         let mut list = NeighborList::new(70e-9, 1.1e-9, 20);
-        g.bench_function(name, |b| b.iter(|| list.build(std::hint::black_box(&pos))));
+        g.bench_function(format!("{name}/binned"), |b| {
+            b.iter(|| {
+                let mut fresh = NeighborList::new(70e-9, 1.1e-9, 20);
+                fresh.build(std::hint::black_box(&pos));
+                fresh.pairs.len()
+            })
+        });
+        g.bench_function(format!("{name}/filtered"), |b| {
+            b.iter(|| list.build(std::hint::black_box(&pos)))
+        });
     }
     g.finish();
 }

@@ -292,6 +292,7 @@ proptest! {
         side in 0.5f64..12.0,
         flat in 0usize..4,
         q in 0u32..4,
+        moves in proptest::collection::vec(0.0f64..0.8, 0..4),
     ) {
         let rv = 1.0;
         let pos: Vec<Vec3> = raw
@@ -316,6 +317,23 @@ proptest! {
         let first = nl.pairs.clone();
         nl.build(&pos);
         prop_assert_eq!(&nl.pairs, &first);
+        // Builds after moves, filtered from the reservoir while every move
+        // is below 0.49 of its shell and binned again beyond: the list is
+        // still every pair, whichever way it was found.
+        let shell = dem_core::neighbor::RESERVOIR_MARGIN * rv;
+        let mut moved = pos.clone();
+        for (k, &scale) in moves.iter().enumerate() {
+            for (i, p) in moved.iter_mut().enumerate() {
+                let u = Vec3::new(
+                    ((i * 7 + k * 3) % 11) as f64 / 5.0 - 1.0,
+                    ((i * 5 + k) % 13) as f64 / 6.0 - 1.0,
+                    ((i * 3 + k * 5) % 7) as f64 / 3.0 - 1.0,
+                );
+                *p += u * (scale * shell / 3f64.sqrt());
+            }
+            nl.build(&moved);
+            prop_assert_eq!(&nl.pairs, &all_pairs(&moved, rv), "move {} of {:?}", k, moves);
+        }
     }
 }
 

@@ -524,12 +524,19 @@ impl Scene {
         {
             let old = std::mem::take(&mut st.neighbors.pairs);
             st.neighbors.build(&p.pos);
-            if st.history.slot_of_pair.len() != old.len() {
-                st.history.slot_of_pair.resize(old.len(), NONE);
+            // Most scheduled rebuilds find the same pairs: then the history
+            // keys, bonded flags and pair columns stand as they are.
+            let same = old == st.neighbors.pairs
+                && st.history.slot_of_pair.len() == old.len()
+                && st.pair_bonded.len() == old.len();
+            if !same {
+                if st.history.slot_of_pair.len() != old.len() {
+                    st.history.slot_of_pair.resize(old.len(), NONE);
+                }
+                st.history.remap(&old, &st.neighbors.pairs);
+                self.refresh_bonded_flags();
+                self.columns_valid = false;
             }
-            st.history.remap(&old, &st.neighbors.pairs);
-            self.refresh_bonded_flags();
-            self.columns_valid = false;
             self.invalidate_candidates(true);
         }
         if !self.columns_valid {
