@@ -457,6 +457,8 @@ mod tests {
         for &d in &[10e-9, 28e-9, 55e-9, 56e-9, 60e-9, 68.9e-9, 200e-9] {
             let want = capillary_force(psi, 10.0 / dc, dc, d) / d;
             let got = capillary_radial(psi, 10.0 / dc, dc, d);
+            // psi / ((1 + e) d) against (psi / (1 + e)) / d: two roundings
+            // each, so at most 2 ulp (4.4e-16) apart; 1e-15 is 4.5 ulp.
             assert!(
                 (got - want).abs() <= 1e-15 * want.abs(),
                 "{d}: {got} vs {want}"
