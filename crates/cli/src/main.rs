@@ -69,7 +69,12 @@ fn join_negative_values(command: &clap::Command, args: Vec<OsString>) -> Vec<OsS
         let takes_value = text
             .strip_prefix("--")
             .filter(|name| !name.contains('='))
-            .and_then(|name| sub?.get_arguments().find(|a| a.get_long() == Some(name)))
+            .and_then(|name| {
+                sub?.get_arguments().find(|a| {
+                    a.get_long() == Some(name)
+                        || a.get_all_aliases().is_some_and(|v| v.contains(&name))
+                })
+            })
             .is_some_and(|a| a.get_action().takes_values());
         let negative = |v: &OsString| {
             let v = v.to_string_lossy();

@@ -478,20 +478,16 @@ fn malformed_config_gives_clear_errors() {
             stderr(&o)
         );
     }
-    // A signed exponent too, where clap's negative-number test fails.
-    let o = Command::new(env!("CARGO_BIN_EXE_soot"))
-        .args([
-            "generate", "--n", "20", "--radius", "-1e-8", "--out", "x.csv",
-        ])
-        .current_dir(tmp.path())
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("--radius: must be finite and positive"),
-        "{}",
-        stderr(&o)
-    );
+    // A signed exponent too, where clap's negative-number test fails, also
+    // after an option's alias.
+    for flag in ["--radius", "--geometric-mean"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_soot"))
+            .args(["generate", "--n", "20", flag, "-1e-8", "--out", "x.csv"])
+            .current_dir(tmp.path())
+            .output()
+            .unwrap();
+        refused(&o, "--radius: must be finite and positive");
+    }
 }
 
 #[test]
