@@ -216,42 +216,36 @@ fn summary_json(s: &Summary) -> Value {
     json!({"n": s.n, "mean": f(s.mean), "sd": f(s.sd), "ci95_low": f(s.ci95_low), "ci95_high": f(s.ci95_high)})
 }
 
-/// Overlaps deeper than this fraction of the smaller radius get a note: the
+/// Say on stderr which pair of `file` overlaps deepest, if beyond the
 /// restructuring guard's default bound (`guard.max_overlap`), which a
 /// sintered aggregate stays within; beyond it a sphere is most likely
 /// misplaced or duplicated. Sintered and compacted aggregates overlap
 /// legitimately, so it is a note, not an error.
-const DEEP_OVERLAP: f64 = 0.5;
-
-/// Say on stderr which pair of `file` overlaps deepest, if beyond [`DEEP_OVERLAP`].
 fn note_deep_overlap(file: &Path, pos: &[nalgebra::Vector3<f64>], radii: &[f64]) {
-    let worst = analysis::neighbour_pairs(pos, radii, 0.0)
+    let pairs: Vec<[u32; 2]> = analysis::neighbour_pairs(pos, radii, 0.0)
         .into_iter()
-        .map(|(i, j)| {
-            let ov = radii[i] + radii[j] - (pos[j] - pos[i]).norm();
-            (ov / radii[i].min(radii[j]), i, j)
-        })
-        .fold((0.0, 0, 0), |a, b| if b.0 > a.0 { b } else { a });
-    if worst.0 > DEEP_OVERLAP {
+        .map(|(i, j)| [i as u32, j as u32])
+        .collect();
+    let (frac, i, j, _) = crate::restructure::max_overlap(pos, radii, &pairs);
+    let bound = crate::restructure::DEFAULT_MAX_OVERLAP;
+    if frac > bound {
         eprintln!(
-            "note: {}: spheres {} and {} overlap by {:.3} of the smaller radius (more than {DEEP_OVERLAP}: misplaced or duplicated?)",
-            file.display(),
-            worst.1,
-            worst.2,
-            worst.0
+            "note: {}: spheres {i} and {j} overlap by {frac:.3} of the smaller radius (more than {bound}: misplaced or duplicated?)",
+            file.display()
         );
     }
 }
 
-/// Say on stderr when `file`'s radii lie outside 1e-10 to 1e-3 m (where
-/// `soot restructure` refuses them): a wrong or misdetected unit, most
-/// likely. The geometry does not depend on the unit, so it is a note.
+/// Say on stderr when `file`'s radii lie outside the range `soot
+/// restructure` accepts (1e-10 to 1e-3 m): a wrong or misdetected unit,
+/// most likely. The geometry does not depend on the unit, so it is a note.
 fn note_radius_range(file: &Path, radii: &[f64], detected: &str) {
-    let lo = radii.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = radii.iter().copied().fold(0.0f64, f64::max);
-    if lo < 1e-10 || hi > 1e-3 {
+    let (lo, hi) = crate::restructure::RADIUS_RANGE;
+    let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
+    let r_max = radii.iter().copied().fold(0.0f64, f64::max);
+    if r_min < lo || r_max > hi {
         eprintln!(
-            "note: {}: radii {lo:e} to {hi:e} m, outside 1e-10 to 1e-3 m: is the unit right? ({detected}; --scale sets it)",
+            "note: {}: radii {r_min:e} to {r_max:e} m, outside {lo:e} to {hi:e} m: is the unit right? ({detected}; --scale sets it)",
             file.display()
         );
     }

@@ -23,6 +23,9 @@ mod ensemble;
 mod outputs;
 mod run;
 
+pub(crate) use config::DEFAULT_MAX_OVERLAP;
+pub(crate) use run::{max_overlap, RADIUS_RANGE};
+
 use crate::output::CliError;
 use config::{Config, Overrides};
 use std::path::{Path, PathBuf};

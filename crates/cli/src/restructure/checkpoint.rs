@@ -130,12 +130,8 @@ pub fn load(dir: &Path) -> Result<Checkpoint, String> {
     let path = dir.join(FILE);
     if !path.exists() {
         // A run that completed without checkpoints has its summary only.
-        let summary = std::fs::read_to_string(dir.join("summary.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-        if let Some(s) = summary {
-            let stop = &s["stop"];
-            let how = if stop["complete"] == true {
+        if let Some(s) = super::ensemble::member_summary(dir) {
+            let how = if s.stop.complete {
                 "it is complete"
             } else {
                 "it stopped without one"
@@ -143,8 +139,8 @@ pub fn load(dir: &Path) -> Result<Checkpoint, String> {
             return Err(format!(
                 "{}: no {FILE} to resume from: {how} ({}, step {}; see summary.json)",
                 dir.display(),
-                stop["reason"].as_str().unwrap_or("unknown reason"),
-                s["steps"]
+                s.stop.reason,
+                s.steps
             ));
         }
     }

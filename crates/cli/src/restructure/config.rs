@@ -268,12 +268,15 @@ pub struct GuardCfg {
     pub max_overlap: f64,
 }
 
+/// Default of `guard.max_overlap`: half the smaller radius.
+pub const DEFAULT_MAX_OVERLAP: f64 = 0.5;
+
 impl Default for GuardCfg {
     fn default() -> Self {
         Self {
             every: 20,
             max_speed: 1000.0,
-            max_overlap: 0.5,
+            max_overlap: DEFAULT_MAX_OVERLAP,
         }
     }
 }

@@ -262,12 +262,13 @@ fn execute(
     report(out, &results, jobs, wall, plot)
 }
 
-/// What an ensemble needs from a member's `summary.json` (the other keys are ignored).
+/// What an ensemble (or a resume) needs from a run's `summary.json` (the
+/// other keys are ignored).
 #[derive(Deserialize)]
-struct MemberSummary {
-    steps: u64,
+pub(super) struct MemberSummary {
+    pub(super) steps: u64,
     simulated_time: f64,
-    stop: StopSummary,
+    pub(super) stop: StopSummary,
     wall_seconds: f64,
     initial: Morph,
     #[serde(rename = "final")]
@@ -276,13 +277,13 @@ struct MemberSummary {
 
 /// `summary.json`'s `stop` object.
 #[derive(Deserialize)]
-struct StopSummary {
-    complete: bool,
-    reason: String,
+pub(super) struct StopSummary {
+    pub(super) complete: bool,
+    pub(super) reason: String,
 }
 
-/// The member's `summary.json`, if it holds one that parses.
-fn member_summary(dir: &Path) -> Option<MemberSummary> {
+/// The `summary.json` of the run in `dir`, if it holds one that parses.
+pub(super) fn member_summary(dir: &Path) -> Option<MemberSummary> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     serde_json::from_str(&text).ok()
 }

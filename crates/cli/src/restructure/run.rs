@@ -168,10 +168,14 @@ fn floor2(x: f64) -> f64 {
 /// damping- and network-aware estimate), or a usage error suggesting a safe
 /// dt when `dt` exceeds it and `force` is off.
 fn check_dt(scene: &Scene, p: &Particles, dt: f64, force: bool) -> Result<f64, CliError> {
+    let checked = scene.check_time_step(p, &VelocityVerlet, dt);
+    let critical = match &checked {
+        Ok(c) | Err(CoreError::TimeStepTooLarge { critical: c, .. }) => *c,
+        Err(e) => return Err(CliError::usage(format!("restructuring.{e}"))),
+    };
     // A limit below any usable step means parameters out of range (springs
-    // far too stiff for the particles' mass), not a dt to suggest.
-    let critical = scene.critical_dt(p, &VelocityVerlet);
-    // NaN counts as below too.
+    // far too stiff for the particles' mass), not a dt to suggest. NaN
+    // counts as below too.
     if critical.is_nan() || critical < MIN_CRITICAL_DT {
         let k = scene.stiffness();
         let stiffest = k.normal.max(k.tangential).max(k.rolling).max(k.torsion);
@@ -183,14 +187,12 @@ fn check_dt(scene: &Scene, p: &Particles, dt: f64, force: bool) -> Result<f64, C
              and the radii"
         )));
     }
-    match scene.check_time_step(p, &VelocityVerlet, dt) {
-        Ok(critical) => Ok(critical),
-        Err(CoreError::TimeStepTooLarge { critical, .. }) if force => Ok(critical),
-        Err(e @ CoreError::TimeStepTooLarge { critical, .. }) => Err(CliError::usage(format!(
+    match checked {
+        Err(e) if !force => Err(CliError::usage(format!(
             "{e}; use --dt {:e} or smaller (or --force to run anyway)",
             floor2(critical)
         ))),
-        Err(e) => Err(CliError::usage(format!("restructuring.{e}"))),
+        _ => Ok(critical),
     }
 }
 
@@ -202,7 +204,7 @@ const MIN_CRITICAL_DT: f64 = 1e-20;
 
 /// Primary radii a scene accepts, m: from an atom to a millimetre. Outside,
 /// the radii are almost surely in the wrong unit.
-const RADIUS_RANGE: (f64, f64) = (1e-10, 1e-3);
+pub(crate) const RADIUS_RANGE: (f64, f64) = (1e-10, 1e-3);
 
 /// The aggregate's radii against [`RADIUS_RANGE`] and against the Verlet
 /// radius, which must exceed the diameter (the frictional contact's range):
@@ -241,7 +243,11 @@ fn check_radii(radii: &[f64], cfg: &Config, source: &str) -> Result<(), CliError
 }
 
 /// Largest overlap of listed pairs as a fraction of the smaller radius, with the pair.
-fn max_overlap(pos: &[dem_core::Vec3], radii: &[f64], pairs: &[[u32; 2]]) -> (f64, u32, u32, f64) {
+pub(crate) fn max_overlap(
+    pos: &[dem_core::Vec3],
+    radii: &[f64],
+    pairs: &[[u32; 2]],
+) -> (f64, u32, u32, f64) {
     let mut worst = (0.0, 0, 0, 0.0);
     for &[i, j] in pairs {
         let (iu, ju) = (i as usize, j as usize);
