@@ -159,7 +159,7 @@ fn cell_pairs(s: &mut CellScratch, pos: &[Vec3], radius: f64, out: &mut Vec<[u32
     if !ext.iter().all(|e| e.is_finite()) {
         return;
     }
-    // Cell side >= Verlet radius; coarsen so the dense grid holds at most ~4N + 64 cells.
+    // Cell side >= radius; coarsen so the dense grid holds at most ~4N + 64 cells.
     let mut side = radius;
     let max_cells = (4 * n + 64) as f64;
     loop {

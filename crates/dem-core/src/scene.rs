@@ -378,21 +378,32 @@ impl Scene {
             bonds.pairs[k],
             bonds.rest[k],
         )];
-        for (m, model) in self.models.iter().enumerate() {
-            if model.source() == PairSource::Bonds {
-                let hist = HistoryRef {
-                    data: &bonds.history,
-                    width: bonds.width,
-                    offset: self.offsets[m],
-                };
-                let lost = model.stored_energy(&PairBatch::of_records(&rec), p, hist);
-                self.state.dissipated[m] += lost;
-            }
+        for (m, lost) in self.bond_energies(&rec, p) {
+            self.state.dissipated[m] += lost;
         }
         self.state.bonds.remove(k);
         self.refresh_bonded_flags();
         self.invalidate_candidates(false);
         self.state.forces_valid = false;
+    }
+
+    /// (model, energy its springs store) of each bond model over the bond
+    /// records `recs` at `p`.
+    fn bond_energies(&self, recs: &[PairGeom], p: &Particles) -> Vec<(usize, f64)> {
+        let b = &self.state.bonds;
+        self.models
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.source() == PairSource::Bonds)
+            .map(|(k, m)| {
+                let hist = HistoryRef {
+                    data: &b.history,
+                    width: b.width,
+                    offset: self.offsets[k],
+                };
+                (k, m.stored_energy(&PairBatch::of_records(recs), p, hist))
+            })
+            .collect()
     }
 
     /// Largest neighbour-model range (centre distance), m.
@@ -779,17 +790,8 @@ impl Scene {
     pub fn energy(&mut self, p: &mut Particles) -> EnergyReport {
         self.ensure_forces(p);
         let mut stored = vec![0.0; self.models.len()];
-        for (k, m) in self.models.iter().enumerate() {
-            if m.source() == PairSource::Bonds {
-                let batch = PairBatch::of_records(&self.bond_recs);
-                let b = &self.state.bonds;
-                let hist = HistoryRef {
-                    data: &b.history,
-                    width: b.width,
-                    offset: self.offsets[k],
-                };
-                stored[k] = m.stored_energy(&batch, p, hist);
-            }
+        for (k, e) in self.bond_energies(&self.bond_recs, p) {
+            stored[k] = e;
         }
         if self.has_neighbor_models {
             // The same blocks as the last evaluation, at the same positions.
