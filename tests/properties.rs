@@ -95,20 +95,25 @@ fn stiffness(kind: Kind) -> f64 {
 
 /// Forces and torques on both particles after `steps` steps of one model
 /// (steps > 0 loads the history springs).
-fn forces(kind: Kind, c: &Pair, steps: usize) -> (Particles, [Vec3; 4]) {
+/// The pair `c` under model `m` alone; `bonded`: joined by a bond at rest
+/// 0.2 nm shorter than the current distance (stretched).
+fn pair_scene(c: &Pair, m: Box<dyn PairModel>, bonded: bool) -> (Particles, Scene) {
     let mut p = Particles::new(c.x.to_vec(), c.r.to_vec(), 1700.0, Inertia::Solid).unwrap();
     p.vel = c.v.to_vec();
     p.omega = c.w.to_vec();
-    let bonds = match kind {
-        // Bond at rest 0.2 nm shorter than the current distance: stretched.
-        Kind::Bond => {
-            let mut b = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
-            b.rest[0] -= 2e-10;
-            b
-        }
-        _ => BondList::default(),
+    let bonds = if bonded {
+        let mut b = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+        b.rest[0] -= 2e-10;
+        b
+    } else {
+        BondList::default()
     };
-    let mut sc = Scene::new(vec![model(kind)], bonds, 80e-9, 20, &p).unwrap();
+    let sc = Scene::new(vec![m], bonds, 80e-9, 20, &p).unwrap();
+    (p, sc)
+}
+
+fn forces(kind: Kind, c: &Pair, steps: usize) -> (Particles, [Vec3; 4]) {
+    let (mut p, mut sc) = pair_scene(c, model(kind), matches!(kind, Kind::Bond));
     sc.ensure_forces(&mut p);
     let mut vv = dem_core::VelocityVerlet;
     for _ in 0..steps {
@@ -341,21 +346,13 @@ proptest! {
 /// origin) and total energy over `steps` steps of one model from `c`, each
 /// with the scale it is measured against: the largest sum of the terms'
 /// magnitudes seen, and for the energy the initial kinetic plus the largest
-/// |stored| energy. `undamped`: the bond without dashpots.
+/// |stored| energy. The bond runs without its dashpots.
 fn drift(kind: Kind, c: &Pair, steps: usize, dt: f64) -> [(f64, f64); 3] {
-    let mut p = Particles::new(c.x.to_vec(), c.r.to_vec(), 1700.0, Inertia::Solid).unwrap();
-    p.vel = c.v.to_vec();
-    p.omega = c.w.to_vec();
-    let (m, bonds): (Box<dyn PairModel>, _) = match kind {
-        Kind::Bond => {
-            let mut b = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
-            b.rest[0] -= 2e-10;
-            let m = ElasticBond::new(BondParams::default().undamped()).unwrap();
-            (Box::new(m), b)
-        }
-        _ => (model(kind), BondList::default()),
+    let m: Box<dyn PairModel> = match kind {
+        Kind::Bond => Box::new(ElasticBond::new(BondParams::default().undamped()).unwrap()),
+        _ => model(kind),
     };
-    let mut sc = Scene::new(vec![m], bonds, 80e-9, 20, &p).unwrap();
+    let (mut p, mut sc) = pair_scene(c, m, matches!(kind, Kind::Bond));
     let scales = |p: &Particles| {
         let pm: f64 = (0..2).map(|i| (p.vel[i] * p.mass[i]).norm()).sum();
         let lm: f64 = (0..2)

@@ -8,11 +8,11 @@ use nalgebra::Vector3;
 
 /// The authors' N = 150 aggregate (a verbatim copy of
 /// `../shared/reference/aggregates/authors_n150.txt` in `tests/data`).
-fn aggregate() -> (Vec<Vector3<f64>>, Vec<f64>, &'static str) {
+fn aggregate() -> (Vec<Vector3<f64>>, Vec<f64>) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/authors_n150.txt");
     let a = read_aggregate(std::path::Path::new(path), &ReadOptions::default())
         .expect("the authors' aggregate");
-    (a.positions, a.radii, "authors_n150")
+    (a.positions, a.radii)
 }
 
 /// The same aggregate shrunk towards its centre by `s`, so that pairs overlap (0.9: small
@@ -23,8 +23,8 @@ fn compacted(p: &[Vector3<f64>], s: f64) -> Vec<Vector3<f64>> {
 }
 
 fn bench(c: &mut Criterion) {
-    let (p, r, name) = aggregate();
-    let mut g = c.benchmark_group(format!("n150/{name}"));
+    let (p, r) = aggregate();
+    let mut g = c.benchmark_group("n150/authors_n150");
     g.bench_function("coordination_number", |b| {
         b.iter(|| coordination_number(black_box(&p), black_box(&r), 0.01))
     });
