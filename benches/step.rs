@@ -4,7 +4,8 @@
 //! (Verlet radius 42 nm), the compacted end state of a 0 %-neck restructuring
 //! run, N = 1,500 and 15,000 as tiled copies, and all but the second again
 //! with the scheduled list rebuild off (group `step`); then the first and the
-//! compacted scene under each SIMD tier the CPU runs (group `tier`); one
+//! compacted scene under each SIMD tier the CPU runs (group `tier`); the
+//! restructuring set under multiple time stepping (group `respa`); one
 //! neighbour-list build of each (group `list_build`); and the step at
 //! N = 15,000 with the neighbour pairs in blocks of various sizes (group
 //! `pair_block`).
@@ -19,7 +20,7 @@
 use common::{build, compacted, tiled, Set};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dem_core::simd::{self, Tier};
-use dem_core::{Integrator, NeighborList, Particles, Scene, VelocityVerlet};
+use dem_core::{Integrator, NeighborList, Particles, Respa, Scene, VelocityVerlet};
 use std::time::{Duration, Instant};
 
 mod common;
@@ -83,14 +84,23 @@ const CHUNK: u64 = 2000;
 /// Time `iters` velocity-Verlet steps of `p`, `sc`, restoring their state
 /// of entry (untimed) every [`CHUNK`] steps; leaves them as they entered.
 fn from_warm_state(p: &mut Particles, sc: &mut Scene, iters: u64) -> Duration {
+    stepped_from_warm_state(&mut VelocityVerlet, p, sc, iters)
+}
+
+/// [`from_warm_state`] with the integrator `integ`.
+fn stepped_from_warm_state(
+    integ: &mut dyn Integrator,
+    p: &mut Particles,
+    sc: &mut Scene,
+    iters: u64,
+) -> Duration {
     let (p0, s0) = (p.clone(), sc.state.clone());
-    let mut vv = VelocityVerlet;
     let (mut total, mut done) = (Duration::ZERO, 0);
     while done < iters {
         let m = CHUNK.min(iters - done);
         let t = Instant::now();
         for _ in 0..m {
-            vv.step(p, sc, 5e-15).unwrap();
+            integ.step(p, sc, 5e-15).unwrap();
         }
         total += t.elapsed();
         done += m;
@@ -98,6 +108,43 @@ fn from_warm_state(p: &mut Particles, sc: &mut Scene, iters: u64) -> Duration {
         sc.restore(s0.clone(), p).unwrap();
     }
     total
+}
+
+/// The restructuring set with van der Waals and capillary as slow models
+/// under multiple time stepping (`dem_core::Respa`), evaluated every K
+/// steps (group `respa`; K = 1 evaluates them at every step, as kicks of
+/// their own). The outer steps divide [`CHUNK`], so every restore falls on
+/// one.
+fn bench_respa(c: &mut Criterion) {
+    let mut g = c.benchmark_group("respa");
+    for &(name, copies, k) in &[
+        ("n150_restructuring_set/k1", 1usize, 1u32),
+        ("n150_restructuring_set/k5", 1, 5),
+        ("n150_restructuring_set/k10", 1, 10),
+        ("n150_restructuring_set/k20", 1, 20),
+        ("n150_compacted_no_necks/k10", 0, 10),
+        ("n1500_restructuring_set/k10", 10, 10),
+        ("n15000_restructuring_set/k10", 100, 10),
+    ] {
+        let (mut p, mut sc) = if copies == 0 {
+            let (pos, rad) = compacted();
+            build(pos, rad, Set::Restructuring, 0.0)
+        } else {
+            let (pos, rad) = tiled(copies);
+            build(pos, rad, Set::Restructuring, 0.7)
+        };
+        sc.set_slow_models(&["vdw", "capillary"]).unwrap();
+        let mut respa = Respa::new(k).unwrap();
+        respa.check_outer_step(&sc, &p, 5e-15).unwrap();
+        g.throughput(Throughput::Elements(p.len() as u64));
+        if copies >= 100 {
+            g.sample_size(20);
+        }
+        g.bench_function(name, |b| {
+            b.iter_custom(|iters| stepped_from_warm_state(&mut respa, &mut p, &mut sc, iters))
+        });
+    }
+    g.finish();
 }
 
 /// One neighbour-list build (Verlet radius 70 nm) of the scenes above: the
@@ -186,6 +233,7 @@ fn bench_pair_block(c: &mut Criterion) {
 criterion_group!(
     benches,
     bench_steps,
+    bench_respa,
     bench_list_build,
     bench_tiers,
     bench_pair_block

@@ -5,13 +5,14 @@
 //! SCENE: `compacted` (the compacted aggregate without necks) or K (the
 //! generated aggregate tiled K times, N = 150 K; default 1, 70 % necked).
 //! SET: `restructuring` (default), `bond-friction-vdw`, `no-capillary` or
-//! `contact-laws` (see `common::Set`).
+//! `contact-laws` (see `common::Set`). A fourth argument K steps with
+//! `dem_core::Respa`, van der Waals and capillary every K steps.
 
 #[path = "../benches/common/mod.rs"]
 mod common;
 
 use common::Set;
-use dem_core::{Integrator, VelocityVerlet};
+use dem_core::{Integrator, Respa, VelocityVerlet};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -31,10 +32,16 @@ fn main() {
         let (pos, rad) = common::tiled(copies);
         common::build(pos, rad, set, 0.7)
     };
-    let mut vv = VelocityVerlet;
+    let mut integ: Box<dyn Integrator> = match args.get(4).and_then(|s| s.parse().ok()) {
+        Some(k) => {
+            sc.set_slow_models(&["vdw", "capillary"]).unwrap();
+            Box::new(Respa::new(k).unwrap())
+        }
+        None => Box::new(VelocityVerlet),
+    };
     let t = std::time::Instant::now();
     for _ in 0..n {
-        vv.step(&mut p, &mut sc, 5e-15).unwrap();
+        integ.step(&mut p, &mut sc, 5e-15).unwrap();
     }
     println!(
         "{:.2} us/step over {n} steps, {} neighbour-list builds; N = {}, listed pairs = {}, bonds = {}, contacts = {}",

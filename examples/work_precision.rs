@@ -6,9 +6,11 @@
 //! set: the generated aggregate at 100 % necks (bonds and smooth central
 //! forces only) and at 70 % necks (frictional contacts too), and the
 //! compacted one without necks. Each is run from the same warmed-up state
-//! over a fixed horizon with velocity Verlet and semi-implicit Euler at time
-//! steps from 1/64 of Verlet's critical dt (`Scene::critical_dt`) to 3 times
-//! it, plus the paper's 5 fs. Accuracy:
+//! over a fixed horizon with velocity Verlet, semi-implicit Euler and
+//! multiple time stepping (`Respa`, van der Waals and capillary every
+//! 10 steps) at time steps from 1/64 of Verlet's critical dt
+//! (`Scene::critical_dt`) to 3 times it, plus the paper's 5 fs, where Respa
+//! also runs with the slow models every 5, 20 and 40 steps. Accuracy:
 //! the RMS position error at the horizon against a Verlet run at 1/256 of
 //! the critical dt, and the largest energy-balance error over the run
 //! (kinetic + stored + dissipated work, in kT at 300 K). Cost: wall seconds per simulated
@@ -24,7 +26,7 @@ mod font;
 mod output;
 
 use common::Set;
-use dem_core::{Integrator, Particles, Scene, SemiImplicitEuler, Vec3, VelocityVerlet};
+use dem_core::{Integrator, Particles, Respa, Scene, SemiImplicitEuler, Vec3, VelocityVerlet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -49,8 +51,13 @@ const FRACTIONS: [f64; 11] = [
     2.0,
     3.0,
 ];
-/// Steps between energy samples.
+/// Steps between energy samples (a multiple of Respa's outer step, so that
+/// its samples fall where its velocities are synchronised).
 const ENERGY_EVERY: usize = 10;
+/// Respa's outer step at every dt, in steps.
+const RESPA_K: u32 = 10;
+/// Respa's outer steps at the paper's dt.
+const RESPA_K_PAPER: [u32; 3] = [5, 20, 40];
 
 /// A scene to study: its name and how to build its warmed-up start.
 struct Case {
@@ -90,9 +97,23 @@ struct Run {
     finite: bool,
 }
 
-fn run(case: &Case, integrator: &mut dyn Integrator, dt_wanted: f64, horizon: f64) -> Run {
+/// `outer`: Respa's outer step in steps (van der Waals and capillary slow),
+/// 1 for the single-rate integrators. The step count is a multiple of it
+/// and of the energy samples' spacing.
+fn run(
+    case: &Case,
+    integrator: &mut dyn Integrator,
+    dt_wanted: f64,
+    horizon: f64,
+    outer: usize,
+) -> Run {
     let (mut p, mut sc) = (case.build)();
-    let steps = (horizon / dt_wanted).round().max(1.0) as usize;
+    let every = lcm(ENERGY_EVERY, outer);
+    if outer > 1 {
+        sc.set_slow_models(&["vdw", "capillary"])
+            .expect("the restructuring set has both");
+    }
+    let steps = outer * ((horizon / dt_wanted) / outer as f64).round().max(1.0) as usize;
     let dt = horizon / steps as f64;
     let e0 = sc.energy(&mut p).total();
     let mut wall = 0.0;
@@ -100,7 +121,7 @@ fn run(case: &Case, integrator: &mut dyn Integrator, dt_wanted: f64, horizon: f6
     let mut energy_error = 0.0f64;
     let mut done = 0;
     while done < steps && finite {
-        let k = ENERGY_EVERY.min(steps - done);
+        let k = every.min(steps - done);
         let t = Instant::now();
         for _ in 0..k {
             if integrator.step(&mut p, &mut sc, dt).is_err() {
@@ -127,6 +148,16 @@ fn run(case: &Case, integrator: &mut dyn Integrator, dt_wanted: f64, horizon: f6
     }
 }
 
+fn lcm(a: usize, b: usize) -> usize {
+    let gcd = |mut x: usize, mut y: usize| {
+        while y != 0 {
+            (x, y) = (y, x % y);
+        }
+        x
+    };
+    a / gcd(a, b) * b
+}
+
 /// RMS distance between two configurations, m.
 fn rms(a: &[Vec3], b: &[Vec3]) -> f64 {
     let s: f64 = a.iter().zip(b).map(|(x, y)| (x - y).norm_squared()).sum();
@@ -148,6 +179,17 @@ struct Row {
     stable: bool,
     critical_verlet: f64,
     critical_euler: f64,
+}
+
+/// The name of Respa with the slow models every `k` steps.
+fn respa_name(k: u32) -> &'static str {
+    match k {
+        5 => "respa K=5",
+        10 => "respa K=10",
+        20 => "respa K=20",
+        40 => "respa K=40",
+        _ => "respa",
+    }
 }
 
 fn main() {
@@ -187,8 +229,8 @@ fn main() {
         let dt_se = sc.critical_dt(&p, &SemiImplicitEuler);
         let n = p.len();
         let radius = p.radius.iter().sum::<f64>() / n as f64;
-        let reference = run(case, &mut VelocityVerlet, dt_vv / 256.0, horizon);
-        let check = run(case, &mut VelocityVerlet, dt_vv / 128.0, horizon);
+        let reference = run(case, &mut VelocityVerlet, dt_vv / 256.0, horizon, 1);
+        let check = run(case, &mut VelocityVerlet, dt_vv / 128.0, horizon, 1);
         // The reference's own error: about this distance at first order, a third of it at second.
         let ref_error = rms(&check.pos, &reference.pos) / radius;
         let _ = writeln!(
@@ -200,12 +242,22 @@ fn main() {
         dts.push(DT_PAPER);
         dts.sort_by(f64::total_cmp);
         for &dt in &dts {
-            let integrators: [(&'static str, Box<dyn Integrator>); 2] = [
-                ("velocity Verlet", Box::new(VelocityVerlet)),
-                ("semi-implicit Euler", Box::new(SemiImplicitEuler)),
+            let mut integrators: Vec<(&'static str, Box<dyn Integrator>, u32)> = vec![
+                ("velocity Verlet", Box::new(VelocityVerlet), 1),
+                ("semi-implicit Euler", Box::new(SemiImplicitEuler), 1),
+                (
+                    respa_name(RESPA_K),
+                    Box::new(Respa::new(RESPA_K).unwrap()),
+                    RESPA_K,
+                ),
             ];
-            for (name, mut integrator) in integrators {
-                let r = run(case, integrator.as_mut(), dt, horizon);
+            if dt == DT_PAPER {
+                for k in RESPA_K_PAPER {
+                    integrators.push((respa_name(k), Box::new(Respa::new(k).unwrap()), k));
+                }
+            }
+            for (name, mut integrator, outer) in integrators {
+                let r = run(case, integrator.as_mut(), dt, horizon, outer as usize);
                 let rms_r = if r.finite {
                     rms(&r.pos, &reference.pos) / radius
                 } else {
@@ -254,7 +306,10 @@ fn main() {
             csv,
             "{},{},{:e},{:.6},{},{:.4},{:.4},{:e},{:e},{},{:e},{:e}",
             r.scene_id,
-            r.integrator.replace(" ", "-").to_lowercase(),
+            r.integrator
+                .replace(" ", "-")
+                .replace('=', "")
+                .to_lowercase(),
             r.dt,
             r.fraction,
             r.steps,
@@ -289,7 +344,11 @@ fn plot(rows: &[Row], cases: &[Case], path: &Path) -> Result<(), String> {
         let root = BitMapBackend::new(&tmp, (1200, 400 * cases.len() as u32)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let panels = root.split_evenly((cases.len(), 2));
-        let colors = [RGBColor(31, 119, 180), RGBColor(255, 127, 14)];
+        let colors = [
+            RGBColor(31, 119, 180),
+            RGBColor(255, 127, 14),
+            RGBColor(44, 160, 44),
+        ];
         for (k, area) in panels.iter().enumerate() {
             let case = &cases[k / 2];
             let energy = k % 2 == 1;
@@ -335,9 +394,13 @@ fn plot(rows: &[Row], cases: &[Case], path: &Path) -> Result<(), String> {
                 mesh.x_labels(0).y_labels(0);
             }
             mesh.draw().map_err(|e| e.to_string())?;
-            for (c, name) in ["velocity Verlet", "semi-implicit Euler"]
-                .iter()
-                .enumerate()
+            for (c, name) in [
+                "velocity Verlet",
+                "semi-implicit Euler",
+                respa_name(RESPA_K),
+            ]
+            .iter()
+            .enumerate()
             {
                 let series: Vec<(f64, f64)> = pts
                     .iter()
@@ -360,11 +423,15 @@ fn plot(rows: &[Row], cases: &[Case], path: &Path) -> Result<(), String> {
                     .draw_series(series.iter().map(|&p| Circle::new(p, 4, color.filled())))
                     .map_err(|e| e.to_string())?;
             }
-            // The paper's dt, ringed.
+            // The paper's dt, ringed (on the lines drawn).
             chart
                 .draw_series(
                     pts.iter()
                         .filter(|r| (r.dt / DT_PAPER - 1.0).abs() < 1e-6)
+                        .filter(|r| {
+                            !r.integrator.starts_with("respa")
+                                || r.integrator == respa_name(RESPA_K)
+                        })
                         .map(|r| Circle::new((r.wall_per_ns, value(r)), 8, BLACK.stroke_width(2))),
                 )
                 .map_err(|e| e.to_string())?;

@@ -10,10 +10,11 @@ mod common;
 
 use common::Set;
 use dem_core::simd::{self, Tier};
-use dem_core::{Integrator, Particles, VelocityVerlet};
+use dem_core::{Integrator, VelocityVerlet};
 
 /// Bits of every position, velocity, angular velocity, force and torque,
-/// after the scene's 2,000 warm-up steps and `steps` more.
+/// and of every model's stored energy and dissipated work, after the scene's
+/// 2,000 warm-up steps and `steps` more.
 fn final_state(tier: Tier, compacted: bool, steps: usize) -> Vec<u64> {
     simd::set_tier(tier).expect("the tier was checked to be supported");
     let (mut p, mut sc) = if compacted {
@@ -28,16 +29,11 @@ fn final_state(tier: Tier, compacted: bool, steps: usize) -> Vec<u64> {
         vv.step(&mut p, &mut sc, 5e-15).unwrap();
     }
     let e = sc.energy(&mut p);
-    let mut bits = bits_of(&p);
-    bits.push(e.total().to_bits());
+    let mut bits = common::state_bits(&p);
+    // Each model's stored energy and dissipated work on its own: in a total,
+    // the work's last bits would be rounded away.
+    bits.extend(e.stored.iter().chain(&e.dissipated).map(|s| s.1.to_bits()));
     bits
-}
-
-fn bits_of(p: &Particles) -> Vec<u64> {
-    [&p.pos, &p.vel, &p.omega, &p.force, &p.torque]
-        .iter()
-        .flat_map(|v| v.iter().flat_map(|x| x.iter().map(|c| c.to_bits())))
-        .collect()
 }
 
 #[test]

@@ -124,3 +124,13 @@ pub fn build(pos: Vec<Vec3>, rad: Vec<f64>, set: Set, necking: f64) -> (Particle
     }
     (p, sc)
 }
+
+/// Bits of every position, velocity, angular velocity, force and torque (for
+/// the tests that compare states exactly).
+#[allow(dead_code)] // the tests use it, the bench and examples do not
+pub fn state_bits(p: &Particles) -> Vec<u64> {
+    [&p.pos, &p.vel, &p.omega, &p.force, &p.torque]
+        .iter()
+        .flat_map(|v| v.iter().flat_map(|x| x.iter().map(|c| c.to_bits())))
+        .collect()
+}

@@ -282,6 +282,99 @@ fn checkpoint_resume_is_bit_identical_to_a_straight_run() {
     assert!(stderr(&o).contains("already complete"), "{}", stderr(&o));
 }
 
+/// Every sphere's centre in a `final.csv`, m.
+fn centres(dir: &Path) -> Vec<[f64; 3]> {
+    let text = std::fs::read_to_string(dir.join("final.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').take(3).map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+#[test]
+fn slow_every_steps_with_respa_resumes_to_the_same_bytes_and_refuses_bad_outer_steps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b, v) = (
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+        tmp.path().join("v"),
+    );
+    let common = [
+        "--necking",
+        "0.5",
+        "--duration",
+        "3e-11",
+        "--samples",
+        "12",
+        "--slow-every",
+        "10",
+    ];
+    ok(&run_small(&common, &a));
+    let s = summary(&a);
+    assert_eq!(s["integrator"], "respa");
+    assert_eq!(s["slow_every"], 10);
+    assert!(std::fs::read_to_string(a.join("config.toml"))
+        .unwrap()
+        .contains("slow_every = 10"));
+    // Asked to pause within an outer step, it pauses at its end; resumed,
+    // the same bytes.
+    let mut paused: Vec<&str> = common.to_vec();
+    paused.extend_from_slice(&["--checkpoint-every", "1000", "--max-steps", "2503"]);
+    ok(&run_small(&paused, &b));
+    assert_eq!(summary(&b)["steps"], 2510);
+    ok(&soot(
+        &["--resume", b.to_str().unwrap(), "--quiet"],
+        tmp.path(),
+    ));
+    for f in ["final.csv", "timeseries.csv"] {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between the straight and the resumed run"
+        );
+    }
+    // Velocity Verlet over the same 6,000 steps ends within 1e-6 r: the
+    // accuracy study puts the difference near 1e-8 r after 10,000 steps.
+    ok(&run_small(&common[..6], &v));
+    assert_eq!(summary(&v)["integrator"], "velocity-verlet");
+    let worst = centres(&a)
+        .iter()
+        .zip(centres(&v))
+        .map(|(x, y)| (0..3).map(|d| (x[d] - y[d]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(
+        worst > 0.0 && worst < 1e-6 * 14e-9,
+        "largest difference {worst:e} m"
+    );
+    // An outer step the stiffest spring does not allow, and nonsense.
+    let short = ["--duration", "5e-11"];
+    let o = run_small(
+        &[&short[..], &["--slow-every", "1000"]].concat(),
+        &tmp.path().join("c"),
+    );
+    refused(
+        &o,
+        "restructuring.slow_every: the outer step of respa, slow_every = 1000 steps",
+    );
+    let o = run_small(
+        &[&short[..], &["--slow-every", "0"]].concat(),
+        &tmp.path().join("d"),
+    );
+    refused(&o, "restructuring.slow_every = 0: must be 1 to 100000");
+    let o = run_small(
+        &[&short[..], &["--slow-every", "3"]].concat(),
+        &tmp.path().join("e"),
+    );
+    refused(&o, "restructuring.duration / dt = 10000 steps is not a multiple of restructuring.slow_every = 3");
+    let o = soot(
+        &["--resume", b.to_str().unwrap(), "--slow-every", "5"],
+        tmp.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
 #[test]
 fn a_run_completed_after_a_pause_cannot_be_resumed_again() {
     // Only the pause writes a checkpoint here (no --checkpoint-every), so the

@@ -275,6 +275,9 @@ impl PairModel for LudingFriction {
     fn range(&self, r_max: f64) -> f64 {
         2.0 * r_max
     }
+    fn records_only(&self) -> bool {
+        true
+    }
     fn history_len(&self) -> usize {
         FRICTION_HISTORY
     }

@@ -66,6 +66,24 @@ pub enum CoreError {
         /// What is wrong.
         reason: String,
     },
+    /// A model cannot be evaluated apart at outer steps ([`crate::Scene::set_slow_models`]).
+    #[error("model `{model}` cannot be a slow model: {reason}")]
+    SlowModel {
+        /// The model's name as given.
+        model: String,
+        /// Why not.
+        reason: &'static str,
+    },
+    /// The outer step of [`crate::Respa`] does not resolve the fastest motion.
+    #[error("the outer step of respa, slow_every = {slow_every} steps or {outer:e} s, is not below 1/omega = {limit:e} s of the fastest pair spring: lower slow_every or dt")]
+    OuterStepTooLarge {
+        /// Steps per outer step.
+        slow_every: u32,
+        /// The outer step, s.
+        outer: f64,
+        /// 1 / the fastest pair frequency, s.
+        limit: f64,
+    },
     /// A bond refers to a missing particle or joins a particle to itself.
     #[error("bond {index} ({i}, {j}) is invalid: {reason}")]
     BadBond {
@@ -83,6 +101,13 @@ pub enum CoreError {
 /// A failure during time stepping.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum StepError {
+    /// The scene evaluates some models apart, which only a multiple-time-step
+    /// integrator applies.
+    #[error("{integrator} cannot step a scene with slow models: use the multiple-time-step integrator (respa), or make every model fast")]
+    SlowModels {
+        /// The integrator's name.
+        integrator: &'static str,
+    },
     /// A force, position or velocity became non-finite.
     #[error("non-finite {quantity} on particle {particle} at step {step} (t = {time:e} s)")]
     NonFinite {

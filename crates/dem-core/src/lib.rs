@@ -25,7 +25,7 @@ pub use batch::{PairBatch, PairGeom};
 pub use bonds::BondList;
 pub use error::{CoreError, StepError};
 pub use history::PairHistory;
-pub use integrator::{Integrator, SemiImplicitEuler, VelocityVerlet};
+pub use integrator::{Integrator, Respa, SemiImplicitEuler, VelocityVerlet};
 pub use model::{Damping, ForceAccum, HistoryMut, HistoryRef, PairModel, PairSource, Stiffness};
 pub use neighbor::NeighborList;
 pub use particles::{Inertia, Particles};

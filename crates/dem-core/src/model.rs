@@ -146,6 +146,16 @@ pub trait PairModel: Send + Sync {
         false
     }
 
+    /// Whether `accumulate` reads only the records of the touching pairs
+    /// ([`PairBatch::pairs`]) and applies its forces itself, leaving
+    /// `radial` alone (a contact law). When every neighbour model of an
+    /// evaluation does, the scene computes the geometry of the contact
+    /// candidates only, and scatters no central forces. Ignored for
+    /// [`PairSource::Bonds`].
+    fn records_only(&self) -> bool {
+        false
+    }
+
     /// Values of per-pair history the model keeps (springs).
     fn history_len(&self) -> usize {
         0

@@ -108,6 +108,52 @@ pub struct Scene {
     near: Vec<BlockLists>,
     /// Whether `near` holds the pairs for the current list.
     near_valid: bool,
+    /// Per model: evaluated apart, every few steps ([`Scene::set_slow_models`]).
+    slow: Vec<bool>,
+    /// What each evaluation needs: `[fast, slow, every model]` (the last
+    /// for [`Scene::energy`]).
+    passes: [PassNeeds; 3],
+    /// Forces and torques of the slow models at the current positions.
+    slow_accum: ForceAccum,
+    /// Whether `slow_accum` holds them.
+    slow_valid: bool,
+}
+
+/// Which of a scene's models an evaluation runs, and what they need of it.
+#[derive(Debug, Clone, Copy, Default)]
+struct PassNeeds {
+    /// Some bond model runs.
+    bonds: bool,
+    /// Some neighbour model runs.
+    neighbours: bool,
+    /// Every neighbour model that runs reads only the contact records: the
+    /// geometry of the contact candidates suffices, and no central force is
+    /// scattered.
+    records_only: bool,
+    /// Some model that runs reads the contact records, or keeps history.
+    records: bool,
+}
+
+impl PassNeeds {
+    /// The needs of the models `models` for which `runs` holds.
+    fn of(models: &[Box<dyn PairModel>], runs: impl Fn(usize) -> bool) -> Self {
+        let mut n = PassNeeds {
+            records_only: true,
+            ..Self::default()
+        };
+        let chosen = models.iter().enumerate().filter(|&(k, _)| runs(k));
+        for m in chosen.map(|(_, m)| m) {
+            match m.source() {
+                PairSource::Bonds => n.bonds = true,
+                PairSource::Neighbours => {
+                    n.neighbours = true;
+                    n.records_only &= m.records_only();
+                    n.records |= m.records_only() || m.history_gap().is_some();
+                }
+            }
+        }
+        n
+    }
 }
 
 impl Scene {
@@ -199,8 +245,73 @@ impl Scene {
             near: vec![BlockLists::default(); models.len()],
             near_range,
             near_valid: false,
+            slow: vec![false; models.len()],
+            passes: [
+                PassNeeds::of(&models, |_| true),
+                PassNeeds::default(),
+                PassNeeds::of(&models, |_| true),
+            ],
+            slow_accum: ForceAccum::new(p.len()),
+            slow_valid: false,
             models,
         })
+    }
+
+    /// Evaluate the models named in `names` apart from the others, at the
+    /// outer steps of a multiple-time-step integrator ([`crate::Respa`]),
+    /// instead of at every step; an empty list makes every model fast again.
+    /// Only neighbour models without springs or dashpots qualify (van der
+    /// Waals, capillary): they are conservative and keep no per-step state,
+    /// so evaluating them less often loses no work and advances no history.
+    /// [`crate::VelocityVerlet`] and [`crate::SemiImplicitEuler`] refuse a
+    /// scene with slow models.
+    pub fn set_slow_models(&mut self, names: &[&str]) -> Result<(), CoreError> {
+        let mut slow = vec![false; self.models.len()];
+        for &name in names {
+            let Some(k) = self.models.iter().position(|m| m.name() == name) else {
+                return Err(CoreError::SlowModel {
+                    model: name.to_string(),
+                    reason: "the scene has no model of that name",
+                });
+            };
+            let m = &self.models[k];
+            let reason = if m.source() == PairSource::Bonds {
+                Some("bond models act at every step")
+            } else if m.history_len() > 0 || m.history_gap().is_some() {
+                Some("its springs advance at every step")
+            } else if m.damping() != crate::Damping::default() {
+                Some("its dashpots dissipate at every step")
+            } else {
+                None
+            };
+            if let Some(reason) = reason {
+                return Err(CoreError::SlowModel {
+                    model: name.to_string(),
+                    reason,
+                });
+            }
+            slow[k] = true;
+        }
+        self.passes = [
+            PassNeeds::of(&self.models, |k| !slow[k]),
+            PassNeeds::of(&self.models, |k| slow[k]),
+            self.passes[2],
+        ];
+        self.slow = slow;
+        self.state.forces_valid = false;
+        self.slow_valid = false;
+        Ok(())
+    }
+
+    /// Whether some model is evaluated apart ([`Scene::set_slow_models`]).
+    pub fn has_slow_models(&self) -> bool {
+        self.slow.iter().any(|&s| s)
+    }
+
+    /// Forces and torques of the slow models at the positions of the last
+    /// [`Scene::compute_slow_forces`] (zero without slow models).
+    pub fn slow_forces(&self) -> (&[crate::Vec3], &[crate::Vec3]) {
+        (&self.slow_accum.force, &self.slow_accum.torque)
     }
 
     /// The composed models.
@@ -233,6 +344,7 @@ impl Scene {
         self.refresh_bonded_flags();
         self.columns_valid = false;
         self.invalidate_candidates(false);
+        self.slow_valid = false;
         Ok(())
     }
 
@@ -385,6 +497,7 @@ impl Scene {
         self.refresh_bonded_flags();
         self.invalidate_candidates(false);
         self.state.forces_valid = false;
+        self.slow_valid = false;
     }
 
     /// (model, energy its springs store) of each bond model over the bond
@@ -606,7 +719,7 @@ impl Scene {
     // Inlined: as a call of its own, the compacted scene's step took 3 to
     // 4 % longer (minima of interleaved `profile_step` runs).
     #[inline(always)]
-    fn fill_block(&mut self, p: &Particles, b: usize) -> (usize, usize) {
+    fn fill_block(&mut self, p: &Particles, b: usize, needs: PassNeeds) -> (usize, usize) {
         let (len, pb) = (self.store.ij.len(), self.pair_block);
         let (b0, b1) = block_range(len, pb, b);
         let last = b + 1 == block_count(len, pb);
@@ -630,7 +743,14 @@ impl Scene {
         let (ij, r_i, r_j) = (&ij[b0..b1], &r_i[b0..b1], &r_j[b0..b1]);
         let (dx, dy, dz) = (&mut dx[..m], &mut dy[..m], &mut dz[..m]);
         let (dist, gap) = (&mut dist[..m], &mut gap[..m]);
-        crate::vectorized!(pair_geometry(pos, ij, r_i, r_j, [dx, dy, dz], dist, gap));
+        // Contact laws alone need the candidates' geometry only, once the
+        // candidates (and the near lists, which need every pair) are known.
+        if needs.records_only && self.near_valid && self.candidates_valid {
+            let cand = self.candidates.part(b);
+            pair_geometry_at(pos, ij, r_i, r_j, b0, cand, [dx, dy, dz], dist, gap);
+        } else {
+            crate::vectorized!(pair_geometry(pos, ij, r_i, r_j, [dx, dy, dz], dist, gap));
+        }
         let (dx, dy, dz, dist, gap) = (&dx[..], &dy[..], &dz[..], &dist[..], &gap[..]);
         // Pairs that can come within a model's range before the next list
         // build (by the argument for contact candidates below).
@@ -649,7 +769,7 @@ impl Scene {
         // contact, and cleared (its spring energy dissipated) when the
         // contact is lost. Bonded pairs get none: the bonds act on them.
         records.clear();
-        let Some(hg) = self.history_gap else {
+        let Some(hg) = self.history_gap.filter(|_| needs.records) else {
             return (b0, b1);
         };
         let st = &mut self.state;
@@ -705,19 +825,62 @@ impl Scene {
         (b0, b1)
     }
 
-    /// Evaluate all models at the current state into `p.force`/`p.torque`,
+    /// Evaluate the models at the current state into `p.force`/`p.torque`,
     /// advancing springs by `dt` (0 at the first evaluation), and add the
-    /// dashpot work of the step by `rule`. Rebuilds the neighbour list when needed.
+    /// dashpot work of the step by `rule`. Rebuilds the neighbour list when
+    /// needed. With slow models ([`Scene::set_slow_models`]), every model
+    /// but those.
     pub fn compute_forces(&mut self, p: &mut Particles, dt: f64, rule: Quadrature) {
         self.maybe_rebuild(p);
         self.fill_bonds(p);
+        self.evaluate(p, dt, rule, false);
+        std::mem::swap(&mut p.force, &mut self.accum.force);
+        std::mem::swap(&mut p.torque, &mut self.accum.torque);
+        self.state.neighbors.tick();
+        self.state.forces_valid = true;
+    }
+
+    /// Evaluate the slow models ([`Scene::set_slow_models`]) at the current
+    /// positions into [`Scene::slow_forces`], over the neighbour list of the
+    /// other models' last evaluation (made first if their forces are not
+    /// valid, so that the list covers these positions).
+    pub fn compute_slow_forces(&mut self, p: &mut Particles) {
+        self.ensure_forces(p);
+        // The list of the last evaluation, at these positions: no scheduled
+        // rebuild here, which would move it from where the fast models' next
+        // evaluation puts it. After a restore, its columns.
+        let st = &self.state;
+        let n = st.neighbors.pairs.len();
+        if st.pair_bonded.len() != n || st.history.slot_of_pair.len() != n {
+            self.maybe_rebuild(p);
+        } else if !self.columns_valid {
+            self.refresh_columns(p);
+        }
+        self.evaluate(p, 0.0, Quadrature::Left, true);
+        std::mem::swap(&mut self.slow_accum, &mut self.accum);
+        self.slow_valid = true;
+    }
+
+    /// [`Scene::compute_slow_forces`] if the slow forces are not valid.
+    pub fn ensure_slow_forces(&mut self, p: &mut Particles) {
+        if !self.slow_valid {
+            self.compute_slow_forces(p);
+        }
+    }
+
+    /// The models of one evaluation (the slow ones if `slow`, else the
+    /// others) into `self.accum`, with their dissipated work.
+    // Inlined for the same reason as `fill_block`.
+    #[inline(always)]
+    fn evaluate(&mut self, p: &Particles, dt: f64, rule: Quadrature, slow: bool) {
+        let needs = self.passes[slow as usize];
         self.accum.reset(p.len());
         self.sums.clear();
         self.sums.resize(self.models.len(), (0.0, 0.0));
         // The bond models over all bonds, then the neighbour models block by
         // block, each block's central forces scattered once.
         for (k, m) in self.models.iter().enumerate() {
-            if m.source() != PairSource::Bonds {
+            if !needs.bonds || m.source() != PairSource::Bonds || self.slow[k] != slow {
                 continue;
             }
             let batch = PairBatch::of_records(&self.bond_recs);
@@ -730,13 +893,15 @@ impl Scene {
             m.accumulate(&batch, p, hist, &mut self.accum, dt);
             self.sums[k] = (self.accum.dissipated, self.accum.power);
         }
-        if self.has_neighbor_models {
+        if needs.neighbours {
             for b in 0..block_count(self.store.ij.len(), self.pair_block) {
-                let (b0, b1) = self.fill_block(p, b);
-                self.accum.radial.clear();
-                self.accum.radial.resize(b1 - b0, 0.0);
+                let (b0, b1) = self.fill_block(p, b, needs);
+                if !needs.records_only {
+                    self.accum.radial.clear();
+                    self.accum.radial.resize(b1 - b0, 0.0);
+                }
                 for (k, m) in self.models.iter().enumerate() {
-                    if m.source() != PairSource::Neighbours {
+                    if m.source() != PairSource::Neighbours || self.slow[k] != slow {
                         continue;
                     }
                     let near = self.near[k].part(b);
@@ -756,13 +921,22 @@ impl Scene {
                     self.sums[k].0 += self.accum.dissipated;
                     self.sums[k].1 += self.accum.power;
                 }
-                let s = &self.store;
-                let m = b1 - b0;
-                let d = [&s.dx[..m], &s.dy[..m], &s.dz[..m]];
-                scatter_central(&s.ij[b0..b1], &self.accum.radial, d, &mut self.accum.force);
+                if !needs.records_only {
+                    let s = &self.store;
+                    let m = b1 - b0;
+                    let d = [&s.dx[..m], &s.dy[..m], &s.dz[..m]];
+                    scatter_central(&s.ij[b0..b1], &self.accum.radial, d, &mut self.accum.force);
+                }
             }
         }
+        // Slow models neither dissipate nor store work in dashpots.
+        if slow {
+            return;
+        }
         for (k, &(loss, p1)) in self.sums.iter().enumerate() {
+            if self.slow[k] {
+                continue;
+            }
             let p0 = self.state.last_power[k];
             self.state.dissipated[k] += loss
                 + dt * match rule {
@@ -771,10 +945,6 @@ impl Scene {
                 };
             self.state.last_power[k] = p1;
         }
-        std::mem::swap(&mut p.force, &mut self.accum.force);
-        std::mem::swap(&mut p.torque, &mut self.accum.torque);
-        self.state.neighbors.tick();
-        self.state.forces_valid = true;
     }
 
     /// Compute the forces of the initial state if they are not valid yet.
@@ -796,7 +966,7 @@ impl Scene {
         if self.has_neighbor_models {
             // The same blocks as the last evaluation, at the same positions.
             for b in 0..block_count(self.store.ij.len(), self.pair_block) {
-                let (b0, b1) = self.fill_block(p, b);
+                let (b0, b1) = self.fill_block(p, b, self.passes[2]);
                 for (k, m) in self.models.iter().enumerate() {
                     if m.source() == PairSource::Neighbours {
                         let near = self.near[k].part(b);
@@ -1042,6 +1212,32 @@ fn pair_geometry(
         let r = dist[k].sqrt();
         dist[k] = r;
         gap[k] = r - r_i[k] - r_j[k];
+    }
+}
+
+/// [`pair_geometry`] at the pairs `idx` only (indices of `ij` plus `base`),
+/// with the same arithmetic, so the same bits; the other entries are left.
+#[allow(clippy::too_many_arguments)]
+fn pair_geometry_at(
+    pos: &[crate::Vec3],
+    ij: &[[u32; 2]],
+    r_i: &[f64],
+    r_j: &[f64],
+    base: usize,
+    idx: &[u32],
+    d: [&mut [f64]; 3],
+    dist: &mut [f64],
+    gap: &mut [f64],
+) {
+    let [dx, dy, dz] = d;
+    for &k in idx {
+        let l = k as usize - base;
+        let [i, j] = ij[l];
+        let d = pos[j as usize] - pos[i as usize];
+        (dx[l], dy[l], dz[l]) = (d.x, d.y, d.z);
+        let r = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
+        dist[l] = r;
+        gap[l] = r - r_i[l] - r_j[l];
     }
 }
 

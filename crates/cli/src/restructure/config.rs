@@ -61,6 +61,17 @@ pub struct Restructuring {
     /// chaotic. 1e-6 is enough; larger values create overlaps storing about
     /// k (2 jitter r)^2 / 2 each. 0: none.
     pub jitter: f64,
+    /// Multiple time stepping: van der Waals and capillary forces evaluated
+    /// every this many steps, as kicks at both ends of each such outer step
+    /// (`dem_core::Respa`), instead of at every step. 1: velocity Verlet, the
+    /// paper's scheme. 10 makes the 70 %-neck step about 30 % cheaper for
+    /// errors of the size of velocity Verlet's own (docs/PERFORMANCE.md).
+    #[serde(skip_serializing_if = "is_one")]
+    pub slow_every: u32,
+}
+
+fn is_one(v: &u32) -> bool {
+    *v == 1
 }
 
 impl Default for Restructuring {
@@ -72,9 +83,15 @@ impl Default for Restructuring {
             seed: 1,
             neck_seed: None,
             jitter: 0.0,
+            slow_every: 1,
         }
     }
 }
+
+/// Most steps per outer step of `restructuring.slow_every`: far beyond any
+/// useful value (the outer step must also resolve the stiffest spring,
+/// which the run checks).
+pub const MAX_SLOW_EVERY: u32 = 100_000;
 
 /// Column order of a headerless aggregate file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -346,6 +363,8 @@ pub struct Overrides {
     pub seed: Option<u64>,
     /// `--jitter`.
     pub jitter: Option<f64>,
+    /// `--slow-every`.
+    pub slow_every: Option<u32>,
     /// `--n`.
     pub n: Option<usize>,
     /// `--df`.
@@ -510,6 +529,9 @@ impl Config {
         if let Some(v) = o.jitter {
             r.jitter = v;
         }
+        if let Some(v) = o.slow_every {
+            r.slow_every = v;
+        }
         if let Some(v) = o.psi {
             self.capillary.psi = v;
         }
@@ -584,6 +606,28 @@ impl Config {
                 "restructuring.jitter = {}: must be in [0, 1e-3] (a fraction of the radius)",
                 r.jitter
             ));
+        }
+        if !(1..=MAX_SLOW_EVERY).contains(&r.slow_every) {
+            return Err(format!(
+                "restructuring.slow_every = {}: must be 1 to {MAX_SLOW_EVERY} steps (1: every step)",
+                r.slow_every
+            ));
+        }
+        if r.slow_every > 1 {
+            let k = u64::from(r.slow_every);
+            let (total, out) = (self.total_steps(), &self.output);
+            for (name, v) in [
+                ("restructuring.duration / dt", total),
+                ("output.vtk_every", out.vtk_every),
+                ("output.checkpoint_every", out.checkpoint_every),
+            ] {
+                if !v.is_multiple_of(k) {
+                    return Err(format!(
+                        "{name} = {v} steps is not a multiple of restructuring.slow_every = {k}: \
+                         outputs and the end of the run must fall at the end of an outer step"
+                    ));
+                }
+            }
         }
         if !(r.necking.is_finite() && (0.0..=1.0).contains(&r.necking)) {
             return Err(format!(

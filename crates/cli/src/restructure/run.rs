@@ -7,7 +7,9 @@ use super::config::{ColumnsCfg, Config, UnitsCfg};
 use super::outputs::{self, Morph, Row, Snapshot};
 use crate::output::{write_atomic, CliError};
 use contact_models::{select_necks, Capillary, ElasticBond, Hamaker, LudingFriction, NeckRule};
-use dem_core::{BondList, CoreError, Integrator, PairModel, Particles, Scene, VelocityVerlet};
+use dem_core::{
+    BondList, CoreError, Integrator, PairModel, Particles, Respa, Scene, VelocityVerlet,
+};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -123,7 +125,7 @@ fn build_models(cfg: &Config, with_bonds: bool) -> Result<Vec<Box<dyn PairModel>
 
 fn build_scene(cfg: &Config, bonds: BondList, p: &Particles) -> Result<Scene, CliError> {
     let models = build_models(cfg, !bonds.is_empty())?;
-    Scene::new(
+    let mut scene = Scene::new(
         models,
         bonds,
         cfg.neighbor_list.verlet_radius,
@@ -134,7 +136,42 @@ fn build_scene(cfg: &Config, bonds: BondList, p: &Particles) -> Result<Scene, Cl
         CliError::usage(format!(
             "cannot build the scene: {e} (neighbor_list.verlet_radius)"
         ))
-    })
+    })?;
+    if cfg.restructuring.slow_every > 1 {
+        let present: Vec<&str> = SLOW_MODELS
+            .into_iter()
+            .filter(|n| scene.models().iter().any(|m| m.name() == *n))
+            .collect();
+        scene
+            .set_slow_models(&present)
+            .map_err(|e| CliError::usage(format!("restructuring.slow_every: {e}")))?;
+    }
+    Ok(scene)
+}
+
+/// The models `restructuring.slow_every` evaluates apart, where the scene has them.
+const SLOW_MODELS: [&str; 2] = ["vdw", "capillary"];
+
+/// The run's integrator: velocity Verlet, or multiple time stepping when
+/// `restructuring.slow_every` > 1, whose outer step is checked against the
+/// stiffest spring (unless `force`).
+fn integrator(
+    cfg: &Config,
+    scene: &Scene,
+    p: &Particles,
+    force: bool,
+) -> Result<Box<dyn Integrator>, CliError> {
+    let k = cfg.restructuring.slow_every;
+    if k <= 1 {
+        return Ok(Box::new(VelocityVerlet));
+    }
+    let respa = Respa::new(k).map_err(|e| CliError::usage(format!("restructuring.{e}")))?;
+    match respa.check_outer_step(scene, p, cfg.restructuring.dt) {
+        Err(e) if !force => Err(CliError::usage(format!(
+            "restructuring.slow_every: {e} (or --force to run anyway)"
+        ))),
+        _ => Ok(Box::new(respa)),
+    }
 }
 
 /// Critical time step of velocity Verlet for the stiffest spring alone
@@ -265,6 +302,13 @@ fn sample_step(k: u64, samples: u64, total: u64) -> u64 {
     ((2 * k as u128 * total as u128 + samples as u128) / (2 * samples as u128)) as u64
 }
 
+/// [`sample_step`] in whole outer steps of `outer` steps (`total` a multiple
+/// of it): with multiple time stepping the velocities are synchronised
+/// only at their ends.
+fn outer_sample_step(k: u64, samples: u64, total: u64, outer: u64) -> u64 {
+    outer * sample_step(k, samples, total / outer)
+}
+
 /// Why a run stopped.
 #[derive(Debug, Clone, PartialEq)]
 enum Stop {
@@ -311,7 +355,7 @@ struct Sim {
     out: PathBuf,
     p: Particles,
     scene: Scene,
-    integ: VelocityVerlet,
+    integ: Box<dyn Integrator>,
     prog: Progress,
     dt_crit: f64,
     total: u64,
@@ -325,6 +369,12 @@ struct Sim {
 impl Sim {
     fn dt(&self) -> f64 {
         self.cfg.restructuring.dt
+    }
+
+    /// Step of time-series sample `k`, at the end of an outer step.
+    fn sample_at(&self, k: u64) -> u64 {
+        let outer = u64::from(self.cfg.restructuring.slow_every);
+        outer_sample_step(k, self.cfg.output.samples, self.total, outer)
     }
 
     fn morph(&self) -> Result<Morph, CliError> {
@@ -476,15 +526,13 @@ impl Sim {
         let samples = self.cfg.output.samples;
         let step = self.scene.state.step;
         let k = self.prog.next_sample;
-        if k > samples || sample_step(k, samples, self.total) != step {
+        if k > samples || self.sample_at(k) != step {
             return Ok(None);
         }
         let m = self.morph()?;
         let row = self.row(m);
         self.prog.rows.push(row);
-        while self.prog.next_sample <= samples
-            && sample_step(self.prog.next_sample, samples, self.total) <= step
-        {
+        while self.prog.next_sample <= samples && self.sample_at(self.prog.next_sample) <= step {
             self.prog.next_sample += 1;
         }
         Ok(self.steady_check())
@@ -548,8 +596,13 @@ impl Sim {
         let c = self.cfg.output.clone();
         let every = self.cfg.guard.every;
         let dt = self.dt();
+        let outer = u64::from(self.cfg.restructuring.slow_every);
         while self.scene.state.step < self.total {
-            let pause = if crate::interrupt::requested() {
+            // A pause waits for the end of an outer step, where the state is
+            // the scheme's (and a checkpoint of it resumes to the same bits).
+            let pause = if !self.scene.state.step.is_multiple_of(outer) {
+                None
+            } else if crate::interrupt::requested() {
                 Some(Stop::Interrupted)
             } else {
                 opts.max_steps
@@ -567,7 +620,7 @@ impl Sim {
                 .map_err(|e| CliError::runtime(e.to_string()))?;
             let step = self.scene.state.step;
             let k = self.prog.next_sample;
-            let sample_due = k <= c.samples && sample_step(k, c.samples, self.total) == step;
+            let sample_due = k <= c.samples && self.sample_at(k) == step;
             let vtk_due = c.vtk_every > 0 && (step % c.vtk_every == 0 || step == self.total);
             let ck_due = c.checkpoint_every > 0 && step % c.checkpoint_every == 0;
             if !self.quick_ok()
@@ -666,6 +719,8 @@ impl Sim {
             "wall_seconds": wall_total,
             "steps_per_second": if wall_now > 0.0 { steps_now as f64 / wall_now } else { 0.0 },
             "simd": dem_core::simd::tier().name(),
+            "integrator": self.integ.name(),
+            "slow_every": self.cfg.restructuring.slow_every,
             "particles": self.p.len(),
             "necks": self.prog.necks,
             "neck_candidates": self.prog.neck_candidates,
@@ -762,6 +817,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     );
     }
     check_dt(&scene, &p, cfg.restructuring.dt, opts.force)?;
+    let integ = integrator(&cfg, &scene, &p, opts.force)?;
     // Overlaps in the input beyond the guard's bound would stop the run at once: say so now.
     let all_pairs = contact_models_pairs(&p);
     let (frac, i, j, _) = max_overlap(&p.pos, &p.radius, &all_pairs);
@@ -795,7 +851,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
         out: out.to_path_buf(),
         p,
         scene,
-        integ: VelocityVerlet,
+        integ,
         prog,
         dt_crit,
         total,
@@ -808,8 +864,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     sim.scene.ensure_forces(&mut sim.p);
     let row = sim.row(initial);
     sim.prog.rows.push(row);
-    while sim.prog.next_sample <= sim.cfg.output.samples
-        && sample_step(sim.prog.next_sample, sim.cfg.output.samples, total) == 0
+    while sim.prog.next_sample <= sim.cfg.output.samples && sim.sample_at(sim.prog.next_sample) == 0
     {
         sim.prog.next_sample += 1;
     }
@@ -895,6 +950,7 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         cfg.restructuring.dt,
         opts.force || ck.progress.forced,
     )?;
+    let integ = integrator(&cfg, &scene, &p, opts.force || ck.progress.forced)?;
     if scene.state.step >= total {
         return Err(CliError::usage(format!(
             "{}: the run is already complete ({} of {} steps)",
@@ -911,7 +967,7 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         out: dir.to_path_buf(),
         p,
         scene,
-        integ: VelocityVerlet,
+        integ,
         prog: ck.progress,
         dt_crit,
         total,
