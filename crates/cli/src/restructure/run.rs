@@ -818,6 +818,13 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     }
     check_dt(&scene, &p, cfg.restructuring.dt, opts.force)?;
     let integ = integrator(&cfg, &scene, &p, opts.force)?;
+    if opts.log && cfg.restructuring.slow_every > 1 {
+        eprintln!(
+            "restructure: note: slow_every = {} (multiple time stepping) is experimental: over 50 ns at \
+             70 % necks it ended measurably less compact than velocity Verlet (docs/VALIDATION.md section 14)",
+            cfg.restructuring.slow_every
+        );
+    }
     // Overlaps in the input beyond the guard's bound would stop the run at once: say so now.
     let all_pairs = contact_models_pairs(&p);
     let (frac, i, j, _) = max_overlap(&p.pos, &p.radius, &all_pairs);
