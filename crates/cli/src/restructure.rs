@@ -64,7 +64,7 @@ pub struct Args {
     /// Experimental: evaluate van der Waals and capillary forces every K steps
     /// only (multiple time stepping); 1, the default, evaluates them at every
     /// step. Samples fall on multiples of K, and a pause waits for the next
-    /// one. Over 50 ns it compacts less than velocity Verlet (docs/VALIDATION.md
+    /// one. Over 50 ns it may compact less than velocity Verlet (docs/VALIDATION.md
     /// section 14).
     #[arg(long, value_name = "K", conflicts_with = "resume")]
     pub slow_every: Option<u32>,

@@ -821,7 +821,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     if opts.log && cfg.restructuring.slow_every > 1 {
         eprintln!(
             "restructure: note: slow_every = {} (multiple time stepping) is experimental: over 50 ns at \
-             70 % necks it ended measurably less compact than velocity Verlet (docs/VALIDATION.md section 14)",
+             70 % necks it may end less compact than velocity Verlet (docs/VALIDATION.md section 14)",
             cfg.restructuring.slow_every
         );
     }
