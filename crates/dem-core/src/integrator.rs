@@ -42,14 +42,16 @@ pub trait Integrator: Send + Sync {
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError>;
 }
 
-/// Kick: v += f/m h, w += tau/I h. Always inlined: inside
-/// [`crate::vectorized!`] it must be compiled for each tier.
+/// Kick: v += f/m h, w += tau/I h, with the particles' own forces. Always
+/// inlined: inside [`crate::vectorized!`] it must be compiled for each tier.
 #[inline(always)]
 fn kick(p: &mut Particles, h: f64) {
-    for i in 0..p.len() {
-        p.vel[i] = advanced(&p.vel[i], &p.force[i], p.inv_mass[i], h);
-        p.omega[i] = advanced(&p.omega[i], &p.torque[i], p.inv_inertia[i], h);
-    }
+    kick_with(
+        (&mut p.vel, &mut p.omega),
+        (&p.force, &p.torque),
+        (&p.inv_mass, &p.inv_inertia),
+        h,
+    );
 }
 
 /// Kick by `h`, drift by `dt` (positions and orientations), then the
@@ -88,8 +90,8 @@ fn refuse_slow_models(i: &dyn Integrator, scene: &Scene) -> Result<(), StepError
 }
 
 /// Advance the velocities `vel`, `omega` by `h` with the forces `force`,
-/// `torque` (the slow models'): their kicks, and their share of the
-/// dashpots' predicted velocities.
+/// `torque`: the kicks, and the slow models' share of the dashpots'
+/// predicted velocities.
 #[inline(always)]
 fn kick_with(
     (vel, omega): (&mut [Vec3], &mut [Vec3]),
@@ -270,9 +272,7 @@ impl Integrator for Respa {
             scene.ensure_slow_forces(p);
         }
         if slow && phase == 0 {
-            let v = (&mut p.vel[..], &mut p.omega[..]);
-            let m = (&p.inv_mass[..], &p.inv_inertia[..]);
-            crate::vectorized!(kick_with(v, scene.slow_forces(), m, outer_half));
+            slow_kick(p, scene, outer_half, false);
         }
         crate::vectorized!(kick_drift_predict(p, 0.5 * dt, dt, 0.5 * dt));
         if slow {
@@ -281,9 +281,7 @@ impl Integrator for Respa {
             // not the K dt / 2 of the kick: otherwise they lag by the slow
             // acceleration times dt / 2 on average, a first-order error.
             let lag = (phase as f64 + 1.0) * dt - outer_half;
-            let v = (&mut p.vel_damp[..], &mut p.omega_damp[..]);
-            let m = (&p.inv_mass[..], &p.inv_inertia[..]);
-            crate::vectorized!(kick_with(v, scene.slow_forces(), m, lag));
+            slow_kick(p, scene, lag, true);
         }
         scene.compute_forces(p, dt, Quadrature::Trapezoid);
         crate::vectorized!(kick(p, 0.5 * dt));
@@ -291,10 +289,20 @@ impl Integrator for Respa {
         scene.state.time += dt;
         if slow && scene.state.step.is_multiple_of(k) {
             scene.compute_slow_forces(p);
-            let v = (&mut p.vel[..], &mut p.omega[..]);
-            let m = (&p.inv_mass[..], &p.inv_inertia[..]);
-            crate::vectorized!(kick_with(v, scene.slow_forces(), m, outer_half));
+            slow_kick(p, scene, outer_half, false);
         }
         Ok(())
     }
+}
+
+/// Kick the velocities by `h` with the scene's slow forces, or with
+/// `predicted` the dashpots' predicted velocities.
+fn slow_kick(p: &mut Particles, scene: &Scene, h: f64, predicted: bool) {
+    let v = if predicted {
+        (&mut p.vel_damp[..], &mut p.omega_damp[..])
+    } else {
+        (&mut p.vel[..], &mut p.omega[..])
+    };
+    let m = (&p.inv_mass[..], &p.inv_inertia[..]);
+    crate::vectorized!(kick_with(v, scene.slow_forces(), m, h));
 }

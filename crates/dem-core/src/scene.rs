@@ -91,8 +91,6 @@ pub struct Scene {
     max_range: f64,
     /// Gap below which unbonded neighbour pairs keep history (if any model does).
     history_gap: Option<f64>,
-    has_neighbor_models: bool,
-    has_bond_models: bool,
     /// Whether `store` holds the pairs and radii of the current list.
     columns_valid: bool,
     /// Listed pairs that may touch before the next list build.
@@ -110,9 +108,11 @@ pub struct Scene {
     near_valid: bool,
     /// Per model: evaluated apart, every few steps ([`Scene::set_slow_models`]).
     slow: Vec<bool>,
-    /// What each evaluation needs: `[fast, slow, every model]` (the last
-    /// for [`Scene::energy`]).
-    passes: [PassNeeds; 3],
+    /// What each evaluation needs: `[fast, slow]`.
+    passes: [PassNeeds; 2],
+    /// What every model together needs (for [`Scene::energy`], and whether
+    /// the scene has bond or neighbour models at all).
+    all: PassNeeds,
     /// Forces and torques of the slow models at the current positions.
     slow_accum: ForceAccum,
     /// Whether `slow_accum` holds them.
@@ -213,8 +213,6 @@ impl Scene {
                 (m.source() == PairSource::Neighbours && m.near_pairs()).then(|| m.range(r_max))
             })
             .collect();
-        let has_neighbor_models = models.iter().any(|m| m.source() == PairSource::Neighbours);
-        let has_bond_models = models.iter().any(|m| m.source() == PairSource::Bonds);
         let state = SceneState {
             time: 0.0,
             step: 0,
@@ -236,8 +234,6 @@ impl Scene {
             sums: vec![(0.0, 0.0); models.len()],
             max_range,
             history_gap,
-            has_neighbor_models,
-            has_bond_models,
             columns_valid: false,
             candidates: BlockLists::default(),
             candidates_valid: false,
@@ -246,11 +242,8 @@ impl Scene {
             near_range,
             near_valid: false,
             slow: vec![false; models.len()],
-            passes: [
-                PassNeeds::of(&models, |_| true),
-                PassNeeds::default(),
-                PassNeeds::of(&models, |_| true),
-            ],
+            passes: [PassNeeds::of(&models, |_| true), PassNeeds::default()],
+            all: PassNeeds::of(&models, |_| true),
             slow_accum: ForceAccum::new(p.len()),
             slow_valid: false,
             models,
@@ -295,7 +288,6 @@ impl Scene {
         self.passes = [
             PassNeeds::of(&self.models, |k| !slow[k]),
             PassNeeds::of(&self.models, |k| slow[k]),
-            self.passes[2],
         ];
         self.slow = slow;
         self.state.forces_valid = false;
@@ -636,7 +628,7 @@ impl Scene {
     }
 
     fn maybe_rebuild(&mut self, p: &Particles) {
-        if !self.has_neighbor_models {
+        if !self.all.neighbours {
             return;
         }
         let st = &mut self.state;
@@ -697,7 +689,7 @@ impl Scene {
     fn fill_bonds(&mut self, p: &Particles) {
         let b = &mut self.bond_recs;
         b.clear();
-        if !self.has_bond_models {
+        if !self.all.bonds {
             return;
         }
         let (pos, rad) = (&p.pos[..], &p.radius[..]);
@@ -963,10 +955,10 @@ impl Scene {
         for (k, e) in self.bond_energies(&self.bond_recs, p) {
             stored[k] = e;
         }
-        if self.has_neighbor_models {
+        if self.all.neighbours {
             // The same blocks as the last evaluation, at the same positions.
             for b in 0..block_count(self.store.ij.len(), self.pair_block) {
-                let (b0, b1) = self.fill_block(p, b, self.passes[2]);
+                let (b0, b1) = self.fill_block(p, b, self.all);
                 for (k, m) in self.models.iter().enumerate() {
                     if m.source() == PairSource::Neighbours {
                         let near = self.near[k].part(b);
