@@ -325,10 +325,13 @@ fn slow_every_steps_with_respa_resumes_to_the_same_bytes_and_refuses_bad_outer_s
     paused.extend_from_slice(&["--checkpoint-every", "1000", "--max-steps", "2503"]);
     ok(&run_small(&paused, &b));
     assert_eq!(summary(&b)["steps"], 2510);
-    ok(&soot(
-        &["--resume", b.to_str().unwrap(), "--quiet"],
-        tmp.path(),
-    ));
+    let o = soot(&["--resume", b.to_str().unwrap()], tmp.path());
+    ok(&o);
+    assert!(
+        stderr(&o).contains("slow_every = 10 (multiple time stepping) is experimental"),
+        "a resumed run must say so too: {}",
+        stderr(&o)
+    );
     for f in ["final.csv", "timeseries.csv"] {
         assert!(
             std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),

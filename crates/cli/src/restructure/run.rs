@@ -174,6 +174,17 @@ fn integrator(
     }
 }
 
+/// Says, on new and resumed runs alike, that multiple time stepping is experimental.
+fn experimental_note(cfg: &Config, opts: &RunOptions) {
+    if opts.log && cfg.restructuring.slow_every > 1 {
+        eprintln!(
+            "restructure: note: slow_every = {} (multiple time stepping) is experimental: over 50 ns at \
+             70 % necks it may end less compact than velocity Verlet (docs/VALIDATION.md section 14)",
+            cfg.restructuring.slow_every
+        );
+    }
+}
+
 /// Critical time step of velocity Verlet for the stiffest spring alone
 /// (the core's estimate: stability limit / largest pair frequency), s.
 fn spring_critical_dt(scene: &Scene, p: &Particles) -> f64 {
@@ -818,13 +829,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     }
     check_dt(&scene, &p, cfg.restructuring.dt, opts.force)?;
     let integ = integrator(&cfg, &scene, &p, opts.force)?;
-    if opts.log && cfg.restructuring.slow_every > 1 {
-        eprintln!(
-            "restructure: note: slow_every = {} (multiple time stepping) is experimental: over 50 ns at \
-             70 % necks it may end less compact than velocity Verlet (docs/VALIDATION.md section 14)",
-            cfg.restructuring.slow_every
-        );
-    }
+    experimental_note(&cfg, opts);
     // Overlaps in the input beyond the guard's bound would stop the run at once: say so now.
     let all_pairs = contact_models_pairs(&p);
     let (frac, i, j, _) = max_overlap(&p.pos, &p.radius, &all_pairs);
@@ -958,6 +963,7 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         opts.force || ck.progress.forced,
     )?;
     let integ = integrator(&cfg, &scene, &p, opts.force || ck.progress.forced)?;
+    experimental_note(&cfg, opts);
     if scene.state.step >= total {
         return Err(CliError::usage(format!(
             "{}: the run is already complete ({} of {} steps)",
