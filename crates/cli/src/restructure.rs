@@ -61,11 +61,11 @@ pub struct Args {
     /// radius, seeded by --seed (e.g. 1e-6): distinct trajectories of one aggregate.
     #[arg(long, value_name = "F", conflicts_with = "resume")]
     pub jitter: Option<f64>,
-    /// Experimental: evaluate van der Waals and capillary forces every K steps
-    /// only (multiple time stepping); 1, the default, evaluates them at every
-    /// step. Samples fall on multiples of K, and a pause waits for the next
-    /// one. Over 50 ns it may compact less than velocity Verlet (docs/VALIDATION.md
-    /// section 14).
+    /// Evaluate van der Waals and capillary forces every K steps only
+    /// (multiple time stepping); 1, the default, evaluates them at every step.
+    /// At 70 % necks, K = 10 makes a step 30 % cheaper and ends 50-ns runs as
+    /// compact as velocity Verlet (docs/VALIDATION.md section 15). Samples fall
+    /// on multiples of K, and a pause waits for the next one.
     #[arg(long, value_name = "K", conflicts_with = "resume")]
     pub slow_every: Option<u32>,
     /// Run an ensemble, one member per seed (e.g. 1-8 or 1,3,10-12), each in

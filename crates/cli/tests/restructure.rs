@@ -328,8 +328,10 @@ fn slow_every_steps_with_respa_resumes_to_the_same_bytes_and_refuses_bad_outer_s
     let o = soot(&["--resume", b.to_str().unwrap()], tmp.path());
     ok(&o);
     assert!(
-        stderr(&o).contains("slow_every = 10 (multiple time stepping) is experimental"),
-        "a resumed run must say so too: {}",
+        stderr(&o).contains(
+            "slow_every = 10 (multiple time stepping) was compared with velocity Verlet over whole runs only at 70 % necks"
+        ),
+        "a resumed run at 50 % necks must say where Respa was checked: {}",
         stderr(&o)
     );
     for f in ["final.csv", "timeseries.csv"] {
@@ -338,6 +340,30 @@ fn slow_every_steps_with_respa_resumes_to_the_same_bytes_and_refuses_bad_outer_s
             "{f} differs between the straight and the resumed run"
         );
     }
+    // Where it was checked (70 % necks, the paper's dt, K <= 20), no note
+    // (not --quiet, which silences notes).
+    let w = tmp.path().join("w");
+    let o = soot(
+        &[
+            "--n",
+            "30",
+            "--necking",
+            "0.7",
+            "--duration",
+            "1e-12",
+            "--slow-every",
+            "10",
+            "--out",
+            w.to_str().unwrap(),
+        ],
+        tmp.path(),
+    );
+    ok(&o);
+    assert!(
+        !stderr(&o).contains("multiple time stepping"),
+        "no note at the checked settings: {}",
+        stderr(&o)
+    );
     // Velocity Verlet over the same 6,000 steps ends within 1e-6 r: the
     // accuracy study puts the difference near 1e-8 r after 10,000 steps.
     ok(&run_small(&common[..6], &v));

@@ -61,13 +61,13 @@ pub struct Restructuring {
     /// chaotic. 1e-6 is enough; larger values create overlaps storing about
     /// k (2 jitter r)^2 / 2 each. 0: none.
     pub jitter: f64,
-    /// Multiple time stepping, experimental: van der Waals and capillary
-    /// forces evaluated every this many steps, as kicks at both ends of each
-    /// such outer step (`dem_core::Respa`), instead of at every step. 1:
-    /// velocity Verlet, the paper's scheme. 10 makes the 70 %-neck step about
-    /// 30 % cheaper for errors of the size of velocity Verlet's own over 50 ps
-    /// (docs/PERFORMANCE.md); over 50 ns it may end less compact
-    /// (docs/VALIDATION.md section 14).
+    /// Multiple time stepping: van der Waals and capillary forces evaluated
+    /// every this many steps, as kicks at both ends of each such outer step
+    /// (`dem_core::Respa`), instead of at every step. 1: velocity Verlet, the
+    /// paper's scheme. 10 makes the 70 %-neck step about 30 % cheaper for
+    /// errors of the size of velocity Verlet's own over 50 ps
+    /// (docs/PERFORMANCE.md), and ends 50-ns runs of 50 aggregates as compact,
+    /// within 0.024 in 2D convexity (docs/VALIDATION.md section 15).
     #[serde(skip_serializing_if = "is_one")]
     pub slow_every: u32,
 }

@@ -217,8 +217,9 @@ fn execute(
         .count();
     let jobs = jobs.clamp(1, todo.max(1));
     eprintln!(
-        "restructure: ensemble of {n} members in {} ({todo} to run on {jobs} threads)",
-        out.display()
+        "restructure: ensemble of {n} members in {} ({todo} to run on {jobs} thread{})",
+        out.display(),
+        if jobs == 1 { "" } else { "s" }
     );
     let bar = run::step_bar(opts.progress, total_steps, done_steps, true);
     let finished = AtomicUsize::new(n - todo);

@@ -174,13 +174,27 @@ fn integrator(
     }
 }
 
-/// Says, on new and resumed runs alike, that multiple time stepping is experimental.
-fn experimental_note(cfg: &Config, opts: &RunOptions) {
-    if opts.log && cfg.restructuring.slow_every > 1 {
+/// Where multiple time stepping was compared with velocity Verlet over whole
+/// runs (docs/VALIDATION.md sections 14 and 15): the necking fraction, the
+/// largest dt, s, and the largest K.
+const RESPA_CHECKED: (f64, f64, u32) = (0.7, 5e-15, 20);
+
+/// Says, on new and resumed runs alike, when multiple time stepping runs
+/// outside the settings where its morphology was checked.
+fn slow_every_note(cfg: &Config, opts: &RunOptions) {
+    let r = &cfg.restructuring;
+    let (necking, dt, k) = RESPA_CHECKED;
+    let outside =
+        (r.necking - necking).abs() > 1e-12 || r.dt > dt * (1.0 + 1e-12) || r.slow_every > k;
+    if opts.log && r.slow_every > 1 && outside {
         eprintln!(
-            "restructure: note: slow_every = {} (multiple time stepping) is experimental: over 50 ns at \
-             70 % necks it may end less compact than velocity Verlet (docs/VALIDATION.md section 14)",
-            cfg.restructuring.slow_every
+            "restructure: note: slow_every = {} (multiple time stepping) was compared with velocity Verlet \
+             over whole runs only at {} % necks, dt <= {dt:e} s and slow_every <= {k} \
+             (docs/VALIDATION.md section 15); here necking = {}, dt = {:e} s",
+            r.slow_every,
+            necking * 100.0,
+            r.necking,
+            r.dt
         );
     }
 }
@@ -829,7 +843,7 @@ pub fn start(cfg: Config, out: &Path, opts: &RunOptions) -> Result<(), CliError>
     }
     check_dt(&scene, &p, cfg.restructuring.dt, opts.force)?;
     let integ = integrator(&cfg, &scene, &p, opts.force)?;
-    experimental_note(&cfg, opts);
+    slow_every_note(&cfg, opts);
     // Overlaps in the input beyond the guard's bound would stop the run at once: say so now.
     let all_pairs = contact_models_pairs(&p);
     let (frac, i, j, _) = max_overlap(&p.pos, &p.radius, &all_pairs);
@@ -963,7 +977,7 @@ pub fn resume(ck: Checkpoint, dir: &Path, opts: &RunOptions) -> Result<(), CliEr
         opts.force || ck.progress.forced,
     )?;
     let integ = integrator(&cfg, &scene, &p, opts.force || ck.progress.forced)?;
-    experimental_note(&cfg, opts);
+    slow_every_note(&cfg, opts);
     if scene.state.step >= total {
         return Err(CliError::usage(format!(
             "{}: the run is already complete ({} of {} steps)",
