@@ -76,6 +76,14 @@ fn run_small(extra: &[&str], out: &Path) -> Output {
     run_small_env(extra, out, &[])
 }
 
+/// As [`run_small`], without `--quiet`, which silences the notes.
+fn run_loud(extra: &[&str], out: &Path) -> Output {
+    let mut args: Vec<&str> = vec!["--n", "30"];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    soot(&args, out.parent().unwrap())
+}
+
 fn run_small_env(extra: &[&str], out: &Path, env: &[(&str, &str)]) -> Output {
     let mut args: Vec<&str> = SMALL.to_vec();
     args.extend_from_slice(extra);
@@ -340,28 +348,45 @@ fn slow_every_steps_with_respa_resumes_to_the_same_bytes_and_refuses_bad_outer_s
             "{f} differs between the straight and the resumed run"
         );
     }
-    // Where it was checked (70 % necks, the paper's dt, K <= 20), no note
-    // (not --quiet, which silences notes).
-    let w = tmp.path().join("w");
-    let o = soot(
+    // Where it was checked (70 % necks, the paper's dt, K <= 20), no note.
+    let o = run_loud(
         &[
-            "--n",
-            "30",
             "--necking",
             "0.7",
             "--duration",
             "1e-12",
             "--slow-every",
             "10",
-            "--out",
-            w.to_str().unwrap(),
         ],
-        tmp.path(),
+        &tmp.path().join("w"),
     );
     ok(&o);
     assert!(
         !stderr(&o).contains("multiple time stepping"),
         "no note at the checked settings: {}",
+        stderr(&o)
+    );
+    // An ensemble outside them says so once, not once per member.
+    let o = run_loud(
+        &[
+            "--necking",
+            "0",
+            "--seeds",
+            "1-2",
+            "--duration",
+            "1e-12",
+            "--slow-every",
+            "10",
+        ],
+        &tmp.path().join("e2"),
+    );
+    ok(&o);
+    assert_eq!(
+        stderr(&o)
+            .matches("(multiple time stepping) was compared")
+            .count(),
+        1,
+        "{}",
         stderr(&o)
     );
     // Velocity Verlet over the same 6,000 steps ends within 1e-6 r: the

@@ -115,6 +115,10 @@ pub fn start(
             )));
         }
     }
+    // The members differ only in their seeds: one note for all.
+    if let Some((_, cfg)) = members.first() {
+        run::slow_every_note(cfg, opts);
+    }
     let manifest = Manifest {
         member: members
             .iter()
@@ -165,6 +169,9 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<(), CliError
                 m.seed
             ))
         })?;
+        if tasks.is_empty() {
+            run::slow_every_note(&cfg, opts);
+        }
         total += cfg.total_steps();
         plot |= cfg.output.plot;
         let summary = member_summary(&dir);

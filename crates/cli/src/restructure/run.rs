@@ -179,9 +179,9 @@ fn integrator(
 /// largest dt, s, and the largest K.
 const RESPA_CHECKED: (f64, f64, u32) = (0.7, 5e-15, 20);
 
-/// Says, on new and resumed runs alike, when multiple time stepping runs
-/// outside the settings where its morphology was checked.
-fn slow_every_note(cfg: &Config, opts: &RunOptions) {
+/// Says, on new and resumed runs and ensembles alike, when multiple time
+/// stepping runs outside the settings where its morphology was checked.
+pub(crate) fn slow_every_note(cfg: &Config, opts: &RunOptions) {
     let r = &cfg.restructuring;
     let (necking, dt, k) = RESPA_CHECKED;
     let outside =
