@@ -78,7 +78,7 @@ fn run_small(extra: &[&str], out: &Path) -> Output {
 
 /// As [`run_small`], without `--quiet`, which silences the notes.
 fn run_loud(extra: &[&str], out: &Path) -> Output {
-    let mut args: Vec<&str> = vec!["--n", "30"];
+    let mut args: Vec<&str> = SMALL.iter().copied().filter(|a| *a != "--quiet").collect();
     args.extend_from_slice(extra);
     args.extend_from_slice(&["--out", out.to_str().unwrap()]);
     soot(&args, out.parent().unwrap())
