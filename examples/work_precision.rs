@@ -19,11 +19,7 @@
 
 #[path = "../benches/common/mod.rs"]
 mod common;
-#[path = "../crates/cli/src/font.rs"]
-mod font;
-#[path = "../crates/cli/src/output.rs"]
-#[allow(dead_code)] // the CLI's error type; this example uses its atomic write only
-mod output;
+use scenes::output::font;
 
 use common::Set;
 use dem_core::{Integrator, Particles, Respa, Scene, SemiImplicitEuler, Vec3, VelocityVerlet};
@@ -322,7 +318,7 @@ fn main() {
             r.critical_euler
         );
     }
-    let written = output::write_atomic(&out.join("work_precision.csv"), csv.as_bytes())
+    let written = scenes::files::write_atomic(&out.join("work_precision.csv"), csv.as_bytes())
         .map_err(|e| e.to_string())
         .and_then(|()| plot(&rows, &cases, &out.join("work_precision.png")));
     match written {

@@ -226,8 +226,8 @@ fn note_deep_overlap(file: &Path, pos: &[nalgebra::Vector3<f64>], radii: &[f64])
         .into_iter()
         .map(|(i, j)| [i as u32, j as u32])
         .collect();
-    let (frac, i, j, _) = crate::restructure::max_overlap(pos, radii, &pairs);
-    let bound = crate::restructure::DEFAULT_MAX_OVERLAP;
+    let (frac, i, j, _) = scenes::runner::max_overlap(pos, radii, &pairs);
+    let bound = scenes::config::DEFAULT_MAX_OVERLAP;
     if frac > bound {
         eprintln!(
             "note: {}: spheres {i} and {j} overlap by {frac:.3} of the smaller radius (more than {bound}: misplaced or duplicated?)",
@@ -240,7 +240,7 @@ fn note_deep_overlap(file: &Path, pos: &[nalgebra::Vector3<f64>], radii: &[f64])
 /// restructure` accepts (1e-10 to 1e-3 m): a wrong or misdetected unit,
 /// most likely. The geometry does not depend on the unit, so it is a note.
 fn note_radius_range(file: &Path, radii: &[f64], detected: &str) {
-    let (lo, hi) = crate::restructure::RADIUS_RANGE;
+    let (lo, hi) = scenes::aggregate::RADIUS_RANGE;
     let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
     let r_max = radii.iter().copied().fold(0.0f64, f64::max);
     if r_min < lo || r_max > hi {

@@ -2,11 +2,12 @@
 //! validated library configurations, runs, and reports. Only this crate prints.
 
 mod analyze;
-mod font;
 mod generate;
 mod interrupt;
 mod output;
+mod progress;
 mod restructure;
+mod scene;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::ffi::OsString;
@@ -122,9 +123,7 @@ fn main() -> ExitCode {
         )),
         Command::Restructure(a) => {
             simd_note();
-            interrupt::install()
-                .map_err(output::CliError::runtime)
-                .and_then(|()| restructure::run(*a))
+            restructure::run(*a)
         }
         Command::Analyze(a) => analyze::run(a),
     };

@@ -2,8 +2,9 @@
 //! and the plural ending of counted words in messages.
 
 use std::fmt;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+pub use scenes::files::plural;
 
 /// A CLI failure: a message for the user and the process exit code.
 #[derive(Debug)]
@@ -28,7 +29,6 @@ impl CliError {
         }
     }
     /// A failure with an explicit exit code.
-    #[allow(dead_code)]
     pub fn with_code(message: impl Into<String>, code: u8) -> Self {
         Self {
             message: message.into(),
@@ -47,38 +47,22 @@ impl fmt::Display for CliError {
     }
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same directory,
-/// flushed and synced, then renamed over the target. Readers never see a partial file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| CliError::usage(format!("{}: not a file path", path.display())))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        CliError::usage(format!("cannot write {}: {e}", path.display()))
-    })
+/// The exit code of a library error: 2 for bad input, 1 otherwise.
+pub fn exit_code(e: &scenes::SceneError) -> u8 {
+    if e.is_input() {
+        2
+    } else {
+        1
+    }
 }
 
-/// The ending of an English noun counted `n` times: "" for one, "s" otherwise.
-pub fn plural(n: usize) -> &'static str {
-    if n == 1 {
-        ""
-    } else {
-        "s"
+impl From<scenes::SceneError> for CliError {
+    fn from(e: scenes::SceneError) -> Self {
+        Self::with_code(e.message(), exit_code(&e))
     }
+}
+
+/// Write `bytes` to `path` atomically ([`scenes::files::write_atomic`]).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    scenes::files::write_atomic(path, bytes).map_err(CliError::from)
 }

@@ -1,34 +1,22 @@
-//! `soot restructure`: capillary compaction of an aggregate (paper section 3.2).
+//! `soot restructure`: capillary compaction of an aggregate (paper section
+//! 3.2), the scene [`scenes::restructure`].
 //!
-//! Parse (clap [`Args`]) → resolve (a validated [`config::Config`]: paper
-//! defaults, then `--config FILE`, then flags) → run ([`run::start`] or
-//! [`run::resume`]). Only this module knows about clap.
-//!
-//! Outputs in the run directory: `config.toml` (the resolved configuration),
-//! `initial.csv` and `final.csv` (`x,y,z,r`, metres), `timeseries.csv`,
-//! `summary.json`, with `--vtk-every` `vtk/step_*.vtp` and `restructure.pvd`,
-//! with `--plot` `plot.png`, with `--checkpoint-every`/`--max-steps`
-//! `checkpoint.bin`; after a guard stop `last_good.csv` and `last_good.vtp`.
-//! With `--seeds LIST`, one such run per seed in `DIR/seed-S`, plus
-//! `ensemble.toml`, `ensemble.csv` and `ensemble.json` ([`ensemble`]).
+//! Parse (clap [`Args`]) → resolve (a validated [`Config`]: paper defaults,
+//! then `--config FILE`, then flags) → run ([`scene::run_one`],
+//! [`scene::run_ensemble`] or [`scene::resume`]). Only this module knows
+//! the flags.
 //!
 //! Exit codes: 0 success, 2 bad input (flags, configuration, aggregate file,
 //! a time step above the critical one without `--force`), 1 a run stopped by
-//! its guard or an I/O failure while running; for an ensemble, the largest
-//! code of its failed members.
-
-mod checkpoint;
-mod config;
-mod ensemble;
-mod outputs;
-mod run;
-
-pub(crate) use config::DEFAULT_MAX_OVERLAP;
-pub(crate) use run::{max_overlap, RADIUS_RANGE};
+//! its guard or an I/O failure while running, 130 paused by a signal; for an
+//! ensemble, the largest code of its failed members.
 
 use crate::output::CliError;
-use config::{Config, Overrides};
-use std::path::{Path, PathBuf};
+use crate::scene::{self, Common};
+use scenes::config::FileExtras;
+use scenes::ensemble;
+use scenes::restructure::{Config, Overrides, Restructure};
+use std::path::PathBuf;
 
 /// Flags of `soot restructure`. With none, runs the paper's scene (dt 5e-15 s,
 /// 5e-8 s, psi 1e-9 N) on a generated N = 150, Df 1.8, kf 1.4 aggregate
@@ -152,13 +140,13 @@ impl Args {
 /// The configuration file, if any, over the defaults, with what it says
 /// beyond one run. A list of necking fractions (a study, as in the reference
 /// parameter file) needs `--necking` to choose one.
-fn read_config(args: &Args) -> Result<(Config, config::FileExtras), CliError> {
+fn read_config(args: &Args) -> Result<(Config, FileExtras), CliError> {
     let Some(path) = &args.config else {
-        return Ok((Config::default(), config::FileExtras::default()));
+        return Ok((Config::default(), FileExtras::default()));
     };
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
-    let (cfg, extras) = config::parse_toml(&text, path).map_err(CliError::usage)?;
+    let (cfg, extras) = scenes::restructure::parse_toml(&text, path).map_err(CliError::usage)?;
     if let (Some(list), None) = (&extras.necking_choices, args.necking) {
         let list: Vec<String> = list.iter().map(|v| v.to_string()).collect();
         return Err(CliError::usage(format!(
@@ -173,7 +161,7 @@ fn read_config(args: &Args) -> Result<(Config, config::FileExtras), CliError> {
 /// Say what the configuration file holds beyond this run: other scenes'
 /// parameters, and the study's ensemble size (the reference parameter file
 /// has both).
-fn note_file_extras(args: &Args, x: &config::FileExtras) {
+fn note_file_extras(args: &Args, x: &FileExtras) {
     let Some(path) = &args.config else {
         return;
     };
@@ -204,159 +192,36 @@ fn resolve_with_seed(args: &Args, base: &Config, seed: Option<u64>) -> Result<Co
         .map_err(|e| CliError::usage(format!("invalid configuration: {e}")))
 }
 
-/// Whether the seeds cannot tell the members apart: the aggregate comes
-/// from a file (the seed does not choose it) and the neck choice does not
-/// depend on the seed.
-fn members_identical(members: &[(u64, Config)]) -> bool {
-    let c = &members[0].1;
-    if c.aggregate.file.is_none() || c.restructuring.jitter > 0.0 {
-        return false;
-    }
-    let necking = c.restructuring.necking;
-    let no_choice = necking == 0.0 || (necking == 1.0 && !c.bond.acyclic);
-    no_choice || members.iter().all(|(_, m)| m.neck_seed() == c.neck_seed())
-}
-
-/// Files that mark a directory as holding a run.
-const RUN_MARKERS: &[&str] = &[
-    "summary.json",
-    "timeseries.csv",
-    "checkpoint.bin",
-    "config.toml",
-];
-
-/// The output directory: `--out` (refused when it already holds a run or an
-/// ensemble), or a new `runs/restructure-...-NNN` that never overwrites anything.
-fn out_dir(args: &Args, cfg: &Config, seeds: Option<&[u64]>) -> Result<PathBuf, CliError> {
-    if let Some(dir) = &args.out {
-        let markers = RUN_MARKERS.iter().chain([&ensemble::MANIFEST]);
-        if let Some(m) = markers.into_iter().find(|m| dir.join(m).exists()) {
-            return Err(CliError::usage(format!(
-                "{} already holds a run ({m} exists): choose another --out, or continue it with --resume {}",
-                dir.display(),
-                dir.display()
-            )));
-        }
-        return Ok(dir.clone());
-    }
-    let runs = Path::new("runs");
-    std::fs::create_dir_all(runs)
-        .map_err(|e| CliError::usage(format!("cannot create runs/: {e}")))?;
-    let what = match &cfg.aggregate.file {
-        Some(f) => f
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "file".into()),
-        None => match seeds {
-            Some(s) => format!(
-                "n{}-seeds{}-{}",
-                cfg.aggregate.n,
-                s.first().copied().unwrap_or(0),
-                s.last().copied().unwrap_or(0)
-            ),
-            None => format!("n{}-seed{}", cfg.aggregate.n, cfg.restructuring.seed),
-        },
-    };
-    let kind = if seeds.is_some() {
-        "restructure-ensemble"
-    } else {
-        "restructure"
-    };
-    for k in 1..100_000u32 {
-        let dir = runs.join(format!(
-            "{kind}-{what}-necking{}-{k:03}",
-            cfg.restructuring.necking
-        ));
-        match std::fs::create_dir(&dir) {
-            Ok(()) => return Ok(dir),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => {
-                return Err(CliError::usage(format!(
-                    "cannot create {}: {e}",
-                    dir.display()
-                )))
-            }
-        }
-    }
-    Err(CliError::usage(
-        "runs/ holds too many restructure runs of this kind; pass --out DIR",
-    ))
-}
-
-/// Say that `--jobs` does nothing for a single run.
-fn note_jobs(args: &Args) {
-    if args.jobs.is_some() {
-        eprintln!("note: --jobs sets how many members of an ensemble (--seeds) run at once; a single run uses one thread");
-    }
-}
-
 /// Run `soot restructure`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let opts = run::RunOptions {
+    let common = Common {
         force: args.force,
         max_steps: args.max_steps,
-        progress: !args.quiet,
-        log: true,
-        shared_bar: None,
+        quiet: args.quiet,
+        jobs: args.jobs,
+        out: args.out.as_deref(),
     };
-    let jobs = match args.jobs {
-        Some(0) => return Err(CliError::usage("--jobs: must be at least 1")),
-        Some(j) => j,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let opts = common.options("restructure")?;
     if let Some(dir) = &args.resume {
-        if dir.join(ensemble::MANIFEST).is_file() {
-            if args.print_config {
-                return Err(CliError::usage(format!(
-                    "--print-config: {} is an ensemble; each member's configuration is in its seed-S/config.toml",
-                    dir.display()
-                )));
-            }
-            return ensemble::resume(dir, jobs, &opts);
-        }
-        let ck = checkpoint::load(dir).map_err(CliError::usage)?;
-        if args.print_config {
-            print!("{}", ck.config_toml);
-            return Ok(());
-        }
-        note_jobs(&args);
-        return run::resume(ck, dir, &opts);
+        return scene::resume::<Restructure>(dir, args.print_config, &common, &opts);
     }
     let (base, extras) = read_config(&args)?;
     note_file_extras(&args, &extras);
     if let Some(spec) = &args.seeds {
         let seeds = ensemble::parse_seeds(spec).map_err(CliError::usage)?;
-        let members = seeds
-            .iter()
-            .map(|&s| resolve_with_seed(&args, &base, Some(s)).map(|c| (s, c)))
-            .collect::<Result<Vec<_>, _>>()?;
+        let members = scene::members(&seeds, |s| resolve_with_seed(&args, &base, Some(s)))?;
         if args.print_config {
             print!("{}", members[0].1.to_toml());
             return Ok(());
         }
-        if members.len() > 1 && members_identical(&members) {
-            return Err(CliError::usage(
-                "--seeds: every member would be the same run. With --aggregate the seed only chooses \
-                 the necks, and here there is no choice to make (necking 0, necking 1 without \
-                 bond.acyclic, or a fixed restructuring.neck_seed); add --jitter 1e-6 for distinct \
-                 trajectories of this aggregate",
-            ));
-        }
-        let out = out_dir(&args, &members[0].1, Some(&seeds))?;
-        return ensemble::start(members, &out, jobs, &opts);
+        scene::run_ensemble::<Restructure>(members, &seeds, &common, &opts)?;
+        return Ok(());
     }
     let cfg = resolve_with_seed(&args, &base, args.seed)?;
     if args.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
-    note_jobs(&args);
-    // Validate everything that can be checked without the aggregate before creating a folder.
-    let out = out_dir(&args, &cfg, None)?;
-    let result = run::start(cfg, &out, &opts);
-    if result.is_err() && args.out.is_none() {
-        // Do not leave an empty default folder behind after a refused start.
-        let _ = std::fs::remove_dir(&out);
-    }
-    result
+    scene::run_one::<Restructure>(cfg, &common, &opts)?;
+    Ok(())
 }

@@ -3,10 +3,14 @@
 //! overlaid by flags. Serde structs with `deny_unknown_fields`, so a typo in a
 //! key is an error naming the key. The reference parameter file is read as it
 //! is: its study-level and other-scene items are taken out first
-//! ([`FileExtras`]). No clap type appears here.
+//! ([`FileExtras`]). Shared sections are those of [`crate::config`].
 
-use contact_models::{BondParams, CapillaryParams, FrictionParams, VdwParams};
-use dem_core::Inertia;
+use crate::config::{
+    check_fraction, check_seed, check_time, move_keys, nonneg, parse_file, take_other_scenes,
+    AggregateSource, AnalysisCfg, BondCfg, FileExtras, GuardCfg, NeighborCfg, OutputCfg,
+    ParticleCfg,
+};
+use contact_models::{CapillaryParams, FrictionParams, VdwParams};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -95,211 +99,6 @@ impl Default for Restructuring {
 /// which the run checks).
 pub const MAX_SLOW_EVERY: u32 = 100_000;
 
-/// Column order of a headerless aggregate file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum ColumnsCfg {
-    /// Detect from the values.
-    #[default]
-    Auto,
-    /// `x y z r`.
-    Xyzr,
-    /// `r x y z` (the authors' files).
-    Rxyz,
-}
-
-/// Length unit of an aggregate file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum UnitsCfg {
-    /// Detect from the radii.
-    #[default]
-    Auto,
-    /// Metres.
-    Metres,
-    /// Nanometres.
-    Nanometres,
-    /// Units of the primary radius (`particle.radius`).
-    Radius,
-}
-
-/// `[aggregate]`: a file, or the generator's parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct AggregateSource {
-    /// Aggregate file (CSV, whitespace columns or legacy VTK); when absent one
-    /// is generated from `n`, `df`, `kf` and `restructuring.seed`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub file: Option<PathBuf>,
-    /// Column order of a headerless file.
-    pub columns: ColumnsCfg,
-    /// Length unit of the file.
-    pub units: UnitsCfg,
-    /// Primary particles of a generated aggregate.
-    pub n: usize,
-    /// Fractal dimension of a generated aggregate.
-    pub df: f64,
-    /// Fractal prefactor of a generated aggregate.
-    pub kf: f64,
-}
-
-impl Default for AggregateSource {
-    fn default() -> Self {
-        Self {
-            file: None,
-            columns: ColumnsCfg::Auto,
-            units: UnitsCfg::Auto,
-            n: 150,
-            df: 1.8,
-            kf: 1.4,
-        }
-    }
-}
-
-/// `[particle]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ParticleCfg {
-    /// Primary radius of generated aggregates (and the unit of radius-unit files), m.
-    pub radius: f64,
-    /// Material density, kg/m^3.
-    pub density: f64,
-    /// `solid` (I = 2/5 m r^2) or `hollow` (2/3 m r^2).
-    pub inertia: Inertia,
-}
-
-impl Default for ParticleCfg {
-    fn default() -> Self {
-        Self {
-            radius: 14e-9,
-            density: 1700.0,
-            inertia: Inertia::Solid,
-        }
-    }
-}
-
-/// `[neighbor_list]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NeighborCfg {
-    /// Steps between scheduled rebuilds.
-    pub update_period: u32,
-    /// Verlet radius (centre distance), m.
-    #[serde(alias = "r_verlet_restructuring")]
-    pub verlet_radius: f64,
-}
-
-impl Default for NeighborCfg {
-    fn default() -> Self {
-        Self {
-            update_period: 20,
-            verlet_radius: 70e-9,
-        }
-    }
-}
-
-/// `[bond]`: the bond springs plus the rule choosing neck candidates.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct BondCfg {
-    /// Normal stiffness, N/m.
-    pub k_n: f64,
-    /// Normal damping, kg/s.
-    pub gamma_n: f64,
-    /// Tangential stiffness, N/m.
-    pub k_t: f64,
-    /// Tangential damping, kg/s.
-    pub gamma_t: f64,
-    /// Rolling stiffness, N/m.
-    pub k_r: f64,
-    /// Rolling damping, kg/s.
-    pub gamma_r: f64,
-    /// Torsion stiffness, N/m.
-    pub k_o: f64,
-    /// Torsion damping, kg/s.
-    pub gamma_o: f64,
-    /// Pairs closer than this surface gap are neck candidates, m.
-    pub d_crit: f64,
-    /// Keep the neck graph a forest (the authors' code does).
-    pub acyclic: bool,
-}
-
-impl Default for BondCfg {
-    fn default() -> Self {
-        let b = BondParams::default();
-        Self {
-            k_n: b.k_n,
-            gamma_n: b.gamma_n,
-            k_t: b.k_t,
-            gamma_t: b.gamma_t,
-            k_r: b.k_r,
-            gamma_r: b.gamma_r,
-            k_o: b.k_o,
-            gamma_o: b.gamma_o,
-            d_crit: 1e-9,
-            acyclic: false,
-        }
-    }
-}
-
-impl BondCfg {
-    /// The spring coefficients for the bond model.
-    pub fn params(&self) -> BondParams {
-        BondParams {
-            k_n: self.k_n,
-            gamma_n: self.gamma_n,
-            k_t: self.k_t,
-            gamma_t: self.gamma_t,
-            k_r: self.k_r,
-            gamma_r: self.gamma_r,
-            k_o: self.k_o,
-            gamma_o: self.gamma_o,
-        }
-    }
-}
-
-/// `[analysis]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct AnalysisCfg {
-    /// Neighbours for the coordination number: surface gap below this
-    /// fraction of the primary diameter (Eq. 26; paper 0.01).
-    pub neighbor_gap: f64,
-}
-
-impl Default for AnalysisCfg {
-    fn default() -> Self {
-        Self { neighbor_gap: 0.01 }
-    }
-}
-
-/// `[guard]`: checks every few steps that the state is physical.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct GuardCfg {
-    /// Steps between checks.
-    pub every: u64,
-    /// Largest physical particle speed, m/s. The capillary force of the
-    /// paper accelerates a primary particle to tens of m/s at most.
-    pub max_speed: f64,
-    /// Largest physical overlap of two particles, as a fraction of the
-    /// smaller radius (contacts settle at overlaps below 1e-4 r).
-    pub max_overlap: f64,
-}
-
-/// Default of `guard.max_overlap`: half the smaller radius.
-pub const DEFAULT_MAX_OVERLAP: f64 = 0.5;
-
-impl Default for GuardCfg {
-    fn default() -> Self {
-        Self {
-            every: 20,
-            max_speed: 1000.0,
-            max_overlap: DEFAULT_MAX_OVERLAP,
-        }
-    }
-}
-
 /// `[steady]`: stop early when the morphology has settled.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -321,31 +120,6 @@ impl Default for SteadyCfg {
             window: 5e-9,
             coordination_tolerance: 0.02,
             convexity_tolerance: 0.005,
-        }
-    }
-}
-
-/// `[output]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct OutputCfg {
-    /// Time-series intervals over the run (rows = samples + 1, with t = 0).
-    pub samples: u64,
-    /// Steps between VTK snapshots (0: none).
-    pub vtk_every: u64,
-    /// Steps between checkpoints (0: none).
-    pub checkpoint_every: u64,
-    /// Write `plot.png`.
-    pub plot: bool,
-}
-
-impl Default for OutputCfg {
-    fn default() -> Self {
-        Self {
-            samples: 200,
-            vtk_every: 0,
-            checkpoint_every: 0,
-            plot: false,
         }
     }
 }
@@ -387,42 +161,22 @@ pub struct Overrides {
     pub until_steady: bool,
 }
 
-/// What a configuration file said beyond one run's configuration: the
-/// study-level and other-scene values of the reference parameter file
-/// (`../shared/reference/parameters.toml`), which can be passed as it is.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct FileExtras {
-    /// Keys of other scenes (deposition, indentation), not used here.
-    pub other_scenes: Vec<String>,
-    /// `restructuring.necking` given as a list, the study's fractions: a run
-    /// needs `--necking` to choose one.
-    pub necking_choices: Option<Vec<f64>>,
-    /// `restructuring.ensemble`: aggregates per necking fraction in the study.
-    pub ensemble: Option<u64>,
-}
-
 /// Move the reference parameter file's items that are not part of one run's
 /// configuration out of `t`, and its study-level aggregate keys
 /// (`restructuring.aggregate_n`, `fractal_dimension`, `fractal_prefactor`)
 /// to `[aggregate]`.
 fn take_reference_items(t: &mut toml::Table) -> Result<FileExtras, String> {
     let mut x = FileExtras::default();
-    for section in ["deposition", "indentation"] {
-        if t.remove(section).is_some() {
-            x.other_scenes.push(format!("[{section}]"));
-        }
-    }
-    for (section, key) in [
-        ("neighbor_list", "r_verlet_deposition"),
-        ("vdw", "hamaker_substrate"),
-        ("vdw", "hamaker_tip"),
-    ] {
-        if let Some(toml::Value::Table(s)) = t.get_mut(section) {
-            if s.remove(key).is_some() {
-                x.other_scenes.push(format!("{section}.{key}"));
-            }
-        }
-    }
+    take_other_scenes(
+        t,
+        &["deposition", "indentation"],
+        &[
+            ("neighbor_list", "r_verlet_deposition"),
+            ("vdw", "hamaker_substrate"),
+            ("vdw", "hamaker_tip"),
+        ],
+        &mut x,
+    );
     let Some(toml::Value::Table(r)) = t.get_mut("restructuring") else {
         return Ok(x);
     };
@@ -447,69 +201,23 @@ fn take_reference_items(t: &mut toml::Table) -> Result<FileExtras, String> {
             }
         }
     }
-    let moved: Vec<(&str, toml::Value)> = [
-        ("aggregate_n", "n"),
-        ("fractal_dimension", "df"),
-        ("fractal_prefactor", "kf"),
-    ]
-    .into_iter()
-    .filter_map(|(from, to)| r.remove(from).map(|v| (to, v)))
-    .collect();
-    if !moved.is_empty() {
-        let a = t
-            .entry("aggregate")
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        let toml::Value::Table(a) = a else {
-            return Err("aggregate: must be a table".into());
-        };
-        for (to, v) in moved {
-            match a.get(to) {
-                Some(old) if *old != v => {
-                    return Err(format!(
-                        "aggregate.{to} = {old} and its study-level twin in [restructuring] = {v} disagree"
-                    ))
-                }
-                _ => {
-                    a.insert(to.into(), v);
-                }
-            }
-        }
-    }
+    move_keys(
+        t,
+        &[
+            ("restructuring", "aggregate_n", "aggregate", "n"),
+            ("restructuring", "fractal_dimension", "aggregate", "df"),
+            ("restructuring", "fractal_prefactor", "aggregate", "kf"),
+        ],
+    )?;
     Ok(x)
 }
 
 /// Parse a TOML configuration; errors name the file, the line and the key.
 /// The reference parameter file is read as it is (see [`FileExtras`]).
 pub fn parse_toml(text: &str, path: &Path) -> Result<(Config, FileExtras), String> {
-    let bad = |e: &dyn std::fmt::Display| {
-        format!(
-            "{}: invalid configuration: {}",
-            path.display(),
-            e.to_string().trim_end()
-        )
-    };
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| bad(&e))?;
-    let original = table.clone();
-    let extras = take_reference_items(&mut table).map_err(|e| bad(&e))?;
-    // Without reference items, parse the text itself, whose errors carry lines and columns.
-    let mut cfg: Config = if table != original {
-        toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| bad(&e.to_string().replace('\n', " ")))?
-    } else {
-        toml::from_str(text).map_err(|e| bad(&e))?
-    };
-    // A relative aggregate path in a file is relative to that file.
-    if let Some(f) = &cfg.aggregate.file {
-        if f.is_relative() {
-            if let Some(dir) = path.parent() {
-                if !dir.as_os_str().is_empty() {
-                    cfg.aggregate.file = Some(dir.join(f));
-                }
-            }
-        }
-    }
-    Ok((cfg, extras))
+    parse_file(text, path, take_reference_items, |c: &mut Config| {
+        Some(&mut c.aggregate)
+    })
 }
 
 impl Config {
@@ -578,31 +286,9 @@ impl Config {
             self.restructuring.neck_seed = Some(self.restructuring.seed);
         }
         let r = &self.restructuring;
-        for (name, v) in [
-            ("restructuring.seed", r.seed),
-            ("restructuring.neck_seed", self.neck_seed()),
-        ] {
-            if v > i64::MAX as u64 {
-                return Err(format!(
-                    "{name} = {v}: must be at most {} (TOML integers are signed 64-bit)",
-                    i64::MAX
-                ));
-            }
-        }
-        positive("restructuring.dt", r.dt)?;
-        positive("restructuring.duration", r.duration)?;
-        if r.duration < r.dt {
-            return Err(format!(
-                "restructuring.duration = {:e} s is shorter than one time step (dt = {:e} s)",
-                r.duration, r.dt
-            ));
-        }
-        let steps = r.duration / r.dt;
-        if steps > 1e15 {
-            return Err(format!(
-                "restructuring.duration / dt = {steps:e} steps is too many"
-            ));
-        }
+        check_seed("restructuring.seed", r.seed)?;
+        check_seed("restructuring.neck_seed", self.neck_seed())?;
+        check_time("restructuring", r.dt, r.duration)?;
         if !(r.jitter.is_finite() && (0.0..=1e-3).contains(&r.jitter)) {
             return Err(format!(
                 "restructuring.jitter = {}: must be in [0, 1e-3] (a fraction of the radius)",
@@ -631,33 +317,12 @@ impl Config {
                 }
             }
         }
-        if !(r.necking.is_finite() && (0.0..=1.0).contains(&r.necking)) {
-            return Err(format!(
-                "restructuring.necking = {}: must be in [0, 1]",
-                r.necking
-            ));
-        }
-        positive("particle.radius", self.particle.radius)?;
-        positive("particle.density", self.particle.density)?;
-        positive(
-            "neighbor_list.verlet_radius",
-            self.neighbor_list.verlet_radius,
-        )?;
-        if self.neighbor_list.update_period == 0 {
-            return Err("neighbor_list.update_period = 0: must be at least 1".into());
-        }
-        if !(self.analysis.neighbor_gap.is_finite() && self.analysis.neighbor_gap >= 0.0) {
-            return Err(format!(
-                "analysis.neighbor_gap = {}: must be finite and >= 0",
-                self.analysis.neighbor_gap
-            ));
-        }
-        if self.guard.every == 0 {
-            return Err("guard.every = 0: must be at least 1".into());
-        }
-        positive("guard.max_speed", self.guard.max_speed)?;
-        positive("guard.max_overlap", self.guard.max_overlap)?;
-        positive("steady.window", self.steady.window)?;
+        check_fraction("restructuring.necking", r.necking)?;
+        self.particle.check()?;
+        self.neighbor_list.check()?;
+        self.analysis.check()?;
+        self.guard.check()?;
+        crate::config::positive("steady.window", self.steady.window)?;
         nonneg(
             "steady.coordination_tolerance",
             self.steady.coordination_tolerance,
@@ -666,9 +331,7 @@ impl Config {
             "steady.convexity_tolerance",
             self.steady.convexity_tolerance,
         )?;
-        if self.output.samples == 0 {
-            return Err("output.samples = 0: must be at least 1".into());
-        }
+        self.output.check()?;
         if self.steady.enabled {
             let interval = self.restructuring.duration / self.output.samples as f64;
             if self.steady.window < 2.0 * interval {
@@ -678,16 +341,13 @@ impl Config {
                 ));
             }
         }
-        // The generator checks df and kf itself, naming them.
-        if self.aggregate.file.is_none() && self.aggregate.n < 1 {
-            return Err("aggregate.n = 0: must be at least 1".into());
-        }
+        self.aggregate.check()?;
         Ok(self)
     }
 
     /// Total steps of the run: duration / dt rounded to the nearest integer (at least 1).
     pub fn total_steps(&self) -> u64 {
-        ((self.restructuring.duration / self.restructuring.dt).round() as u64).max(1)
+        crate::config::total_steps(self.restructuring.duration, self.restructuring.dt)
     }
 
     /// The neck seed after [`Config::resolve`].
@@ -700,22 +360,6 @@ impl Config {
     /// The configuration as TOML (what `--print-config` prints and `config.toml` holds).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("configuration serialises to TOML")
-    }
-}
-
-fn positive(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{name} = {v}: must be finite and > 0"))
-    }
-}
-
-fn nonneg(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{name} = {v}: must be finite and >= 0"))
     }
 }
 

@@ -1,20 +1,17 @@
 //! Checkpoints: everything a run needs to continue bit-identically, as
-//! bincode behind a magic header and followed by a checksum of it. The
-//! configuration travels as its TOML text (the same text `--print-config`
-//! prints), so the models are rebuilt from it.
+//! bincode behind the scene's magic header ([`Recipe::MAGIC`]) and followed
+//! by the FNV-1a hash of the payload (8 bytes, little endian), so that a
+//! damaged file is refused even where it still decodes. The configuration
+//! travels as its TOML text (the same text `--print-config` prints), so the
+//! models are rebuilt from it. The payload is the runner's part (particles,
+//! pair state, progress) followed by the scene's own state; a scene whose
+//! state is empty (`()`) adds no bytes.
 
-use super::outputs::{Morph, Row, Snapshot};
+use super::Recipe;
+use crate::output::{Morph, Snapshot};
 use dem_core::{Particles, SceneState};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// First bytes of a checkpoint file (name and format version). Version 2
-/// appends the FNV-1a hash of the bincode payload (8 bytes, little endian),
-/// so that a damaged file is refused even where it still decodes.
-const MAGIC: &[u8; 8] = b"SOOTRCK2";
-
-/// Version 1 (no checksum), still read.
-const MAGIC_V1: &[u8; 8] = b"SOOTRCK1";
 
 /// 64-bit FNV-1a: any one changed byte changes it.
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -37,7 +34,7 @@ pub struct Source {
 
 /// Progress of a run besides the particle and scene state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Progress {
+pub struct Progress<Row> {
     /// Time-series rows recorded so far.
     pub rows: Vec<Row>,
     /// Morphology at t = 0.
@@ -58,9 +55,10 @@ pub struct Progress {
     pub forced: bool,
 }
 
-/// A saved run.
+/// A saved run of the scene `R`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Checkpoint {
+#[serde(bound = "")]
+pub struct Checkpoint<R: Recipe> {
     /// The resolved configuration as TOML.
     pub config_toml: String,
     /// Particle state.
@@ -68,24 +66,26 @@ pub struct Checkpoint {
     /// Interaction state (time, step, neighbour list, histories, bonds).
     pub scene: SceneState,
     /// Outputs so far.
-    pub progress: Progress,
+    pub progress: Progress<R::Row>,
+    /// The scene's own state.
+    pub state: R::State,
 }
 
 /// Encode a checkpoint.
-pub fn encode(ck: &Checkpoint) -> Result<Vec<u8>, String> {
+pub fn encode<R: Recipe>(ck: &Checkpoint<R>) -> Result<Vec<u8>, String> {
     let payload = bincode::serde::encode_to_vec(ck, bincode::config::standard())
         .map_err(|e| format!("cannot encode checkpoint: {e}"))?;
-    let mut out = MAGIC.to_vec();
+    let mut out = R::MAGIC.to_vec();
     out.extend_from_slice(&payload);
     out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
     Ok(out)
 }
 
 /// Decode a checkpoint; `name` is used in errors.
-pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
-    let head = bytes.get(..MAGIC.len());
-    let payload = if head == Some(&MAGIC[..]) {
-        let body = &bytes[MAGIC.len()..];
+pub fn decode<R: Recipe>(bytes: &[u8], name: &Path) -> Result<Checkpoint<R>, String> {
+    let head = bytes.get(..R::MAGIC.len());
+    let payload = if head == Some(&R::MAGIC[..]) {
+        let body = &bytes[R::MAGIC.len()..];
         if body.len() < 8 {
             return Err(format!(
                 "{}: corrupt checkpoint (truncated)",
@@ -100,15 +100,16 @@ pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
             ));
         }
         payload
-    } else if head == Some(&MAGIC_V1[..]) {
-        &bytes[MAGIC_V1.len()..]
+    } else if let Some(v1) = R::MAGIC_UNCHECKED.filter(|m| head == Some(&m[..])) {
+        &bytes[v1.len()..]
     } else {
         return Err(format!(
-            "{}: not a `soot restructure` checkpoint (or from an incompatible version)",
-            name.display()
+            "{}: not a `soot {}` checkpoint (or from an incompatible version)",
+            name.display(),
+            R::NAME
         ));
     };
-    let (ck, used): (Checkpoint, usize) =
+    let (ck, used): (Checkpoint<R>, usize) =
         bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| {
             format!(
                 "{}: corrupt or incompatible checkpoint: {e}",
@@ -126,11 +127,11 @@ pub fn decode(bytes: &[u8], name: &Path) -> Result<Checkpoint, String> {
 }
 
 /// Read and decode the checkpoint of the run in `dir`; errors name the file.
-pub fn load(dir: &Path) -> Result<Checkpoint, String> {
+pub fn load<R: Recipe>(dir: &Path) -> Result<Checkpoint<R>, String> {
     let path = dir.join(FILE);
     if !path.exists() {
         // A run that completed without checkpoints has its summary only.
-        if let Some(s) = super::ensemble::member_summary(dir) {
+        if let Some(s) = crate::ensemble::member_summary(dir) {
             let how = if s.stop.complete {
                 "it is complete"
             } else {
@@ -145,13 +146,15 @@ pub fn load(dir: &Path) -> Result<Checkpoint, String> {
         }
     }
     let bytes = std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    decode(&bytes, &path)
+    decode::<R>(&bytes, &path)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::restructure::Restructure;
     use dem_core::{Inertia, Vec3};
+    type Ck = Checkpoint<Restructure>;
 
     #[test]
     fn round_trip_and_rejects_garbage() {
@@ -170,7 +173,7 @@ mod tests {
             convexity_2d: 0.6,
             radius_of_gyration: 1.5e-8,
         };
-        let ck = Checkpoint {
+        let ck: Ck = Checkpoint {
             config_toml: "[restructuring]\n".into(),
             particles: p,
             scene: scene.state.clone(),
@@ -188,10 +191,11 @@ mod tests {
                 },
                 forced: false,
             },
+            state: (),
         };
         let bytes = encode(&ck).unwrap();
         // Scratch fields (the dashpot velocities) are not saved: compare what is.
-        let back = decode(&bytes, Path::new("c")).unwrap();
+        let back: Ck = decode(&bytes, Path::new("c")).unwrap();
         assert_eq!(encode(&back).unwrap(), bytes);
         assert_eq!(
             (back.particles.pos, back.scene, back.progress),
@@ -201,28 +205,33 @@ mod tests {
                 ck.progress.clone()
             )
         );
-        assert!(decode(b"hello", Path::new("c"))
+        assert!(decode::<Restructure>(b"hello", Path::new("c"))
             .unwrap_err()
             .contains("not a"));
-        assert!(decode(&bytes[..bytes.len() - 3], Path::new("c"))
-            .unwrap_err()
-            .contains("damaged"));
+        assert!(
+            decode::<Restructure>(&bytes[..bytes.len() - 3], Path::new("c"))
+                .unwrap_err()
+                .contains("damaged")
+        );
         // One changed byte anywhere after the header, even inside a float
         // that would still decode, is refused by the checksum.
         for k in [
-            MAGIC.len(),
+            Restructure::MAGIC.len(),
             bytes.len() / 2,
             bytes.len() - 9,
             bytes.len() - 1,
         ] {
             let mut bad = bytes.clone();
             bad[k] ^= 0x10;
-            let e = decode(&bad, Path::new("c")).unwrap_err();
+            let e = decode::<Restructure>(&bad, Path::new("c")).unwrap_err();
             assert!(e.contains("checksum"), "byte {k}: {e}");
         }
         // Version 1 files (no checksum) are still read.
-        let mut v1 = MAGIC_V1.to_vec();
-        v1.extend_from_slice(&bytes[MAGIC.len()..bytes.len() - 8]);
-        assert_eq!(decode(&v1, Path::new("c")).unwrap().scene, ck.scene);
+        let mut v1 = Restructure::MAGIC_UNCHECKED.unwrap().to_vec();
+        v1.extend_from_slice(&bytes[Restructure::MAGIC.len()..bytes.len() - 8]);
+        assert_eq!(
+            decode::<Restructure>(&v1, Path::new("c")).unwrap().scene,
+            ck.scene
+        );
     }
 }

@@ -1,0 +1,263 @@
+//! What the scene subcommands share: the run options from their flags, the
+//! output directory, a single run, an ensemble, a resume, and the messages
+//! that report them. Every scene runs on [`scenes::runner`]; this module
+//! only turns flags into its calls and its reports into lines and exit codes.
+
+use crate::output::{exit_code, CliError};
+use scenes::ensemble::{self, EnsembleReport};
+use scenes::runner::{Checkpoint, SceneConfig};
+use scenes::{Recipe, RunOptions, RunReport, Stop};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Flags every scene subcommand has, as plain values.
+pub struct Common<'a> {
+    /// `--force`.
+    pub force: bool,
+    /// `--max-steps`.
+    pub max_steps: Option<u64>,
+    /// `--quiet`.
+    pub quiet: bool,
+    /// `--jobs`.
+    pub jobs: Option<usize>,
+    /// `--out`.
+    pub out: Option<&'a Path>,
+}
+
+impl Common<'_> {
+    /// The run options, with the pause requested by Ctrl-C or SIGTERM.
+    pub fn options(&self, scene: &'static str) -> Result<RunOptions, CliError> {
+        let pause = scenes::PauseFlag::new();
+        crate::interrupt::install(pause.clone(), scene).map_err(CliError::runtime)?;
+        Ok(RunOptions {
+            force: self.force,
+            max_steps: self.max_steps,
+            log: true,
+            monitor: Arc::new(crate::progress::Terminal::new(!self.quiet)),
+            pause,
+            member: false,
+        })
+    }
+
+    /// Members run at once: `--jobs`, or the number of cores.
+    pub fn jobs(&self) -> Result<usize, CliError> {
+        match self.jobs {
+            Some(0) => Err(CliError::usage("--jobs: must be at least 1")),
+            Some(j) => Ok(j),
+            None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+        }
+    }
+
+    /// Say that `--jobs` does nothing for a single run.
+    pub fn note_jobs(&self) {
+        if self.jobs.is_some() {
+            eprintln!("note: --jobs sets how many members of an ensemble (--seeds) run at once; a single run uses one thread");
+        }
+    }
+
+    /// The output directory: `--out` (refused when it already holds a run
+    /// or an ensemble), or a new `runs/STEM-NNN`; whether it was created here.
+    pub fn out_dir(&self, stem: &str) -> Result<(PathBuf, bool), CliError> {
+        match self.out {
+            Some(dir) => {
+                scenes::files::check_new_dir(dir)?;
+                Ok((dir.to_path_buf(), false))
+            }
+            None => Ok((
+                scenes::files::new_numbered_dir(Path::new("runs"), stem)?,
+                true,
+            )),
+        }
+    }
+}
+
+/// Run `cfg` alone and report it.
+pub fn run_one<R: Recipe>(
+    cfg: R::Config,
+    common: &Common,
+    opts: &RunOptions,
+) -> Result<RunReport, CliError> {
+    common.note_jobs();
+    // Everything that can be checked without the aggregate is checked before a folder is made.
+    let (out, created) = common.out_dir(&R::dir_stem(&cfg, None))?;
+    let result = scenes::runner::start::<R>(cfg, &out, opts);
+    if result.is_err() && created {
+        // Do not leave an empty default folder behind after a refused start.
+        let _ = std::fs::remove_dir(&out);
+    }
+    let report = result?;
+    print_run::<R>(&report)?;
+    Ok(report)
+}
+
+/// Run one member per seed of `members` and report the ensemble.
+pub fn run_ensemble<R: Recipe>(
+    members: Vec<(u64, R::Config)>,
+    seeds: &[u64],
+    common: &Common,
+    opts: &RunOptions,
+) -> Result<EnsembleReport, CliError> {
+    if let Some(why) = R::members_identical(&members) {
+        return Err(CliError::usage(why));
+    }
+    let (out, _) = common.out_dir(&R::dir_stem(&members[0].1, Some(seeds)))?;
+    let report = ensemble::start::<R>(members, &out, common.jobs()?, opts)?;
+    print_ensemble::<R>(&report)?;
+    Ok(report)
+}
+
+/// Continue the run or ensemble in `dir` (`print_config`: print the
+/// checkpoint's configuration instead).
+pub fn resume<R: Recipe>(
+    dir: &Path,
+    print_config: bool,
+    common: &Common,
+    opts: &RunOptions,
+) -> Result<(), CliError> {
+    if ensemble::is_ensemble(dir) {
+        if print_config {
+            return Err(CliError::usage(format!(
+                "--print-config: {} is an ensemble; each member's configuration is in its seed-S/config.toml",
+                dir.display()
+            )));
+        }
+        let report = ensemble::resume::<R>(dir, common.jobs()?, opts)?;
+        return print_ensemble::<R>(&report);
+    }
+    let ck: Checkpoint<R> = scenes::runner::load_checkpoint::<R>(dir)?;
+    if print_config {
+        print!("{}", ck.config_toml);
+        return Ok(());
+    }
+    common.note_jobs();
+    let report = scenes::runner::resume::<R>(ck, dir, opts)?;
+    print_run::<R>(&report)
+}
+
+/// The morphology line of a run: initial -> final.
+fn morphology_line(i: &scenes::output::Morph, f: &scenes::output::Morph) -> String {
+    format!(
+        "  coordination number {:.3} -> {:.3}, 3D convexity {:.3} -> {:.3}, 2D convexity {:.3} -> {:.3}, Rg {:.3e} -> {:.3e} m",
+        i.coordination_number,
+        f.coordination_number,
+        i.convexity_3d,
+        f.convexity_3d,
+        i.convexity_2d,
+        f.convexity_2d,
+        i.radius_of_gyration,
+        f.radius_of_gyration,
+    )
+}
+
+/// Print how a run ended; a pause requested by a signal is exit code 130.
+fn print_run<R: Recipe>(r: &RunReport) -> Result<(), CliError> {
+    println!(
+        "{}: stopped at step {} (t = {:e} s): {}\n{}\n  {} steps in {:.1} s ({:.0} steps/s)\nwrote {} in {}",
+        R::NAME,
+        r.step,
+        r.time,
+        r.message,
+        morphology_line(&r.initial, &r.fin),
+        r.steps_now,
+        r.wall_now,
+        r.steps_per_second(),
+        r.written.join(", "),
+        r.dir.display()
+    );
+    if r.stop == Stop::Interrupted {
+        return Err(CliError::with_code(
+            format!(
+                "interrupted at step {}; continue with soot {} --resume {}",
+                r.step,
+                R::NAME,
+                r.dir.display()
+            ),
+            crate::interrupt::EXIT_CODE,
+        ));
+    }
+    Ok(())
+}
+
+/// Print an ensemble's outcome and statistics; failed members give the
+/// largest of their exit codes, a pause 130.
+fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
+    println!(
+        "{}: ensemble of {} in {}: {} complete, {} paused, {} failed ({:.1} s)",
+        R::NAME,
+        r.members,
+        r.dir.display(),
+        r.complete,
+        r.paused.len(),
+        r.failures.len(),
+        r.wall
+    );
+    let show = |name: &str| {
+        r.statistic("final", name).map_or("-".to_string(), |s| {
+            if s.n >= 2 {
+                format!("{:.3} ± {:.3}", s.mean, s.ci95_half_width)
+            } else {
+                format!("{:.3}", s.mean)
+            }
+        })
+    };
+    if r.complete > 0 {
+        println!(
+            "  terminal coordination number {}, 3D convexity {}, 2D convexity {} (mean ± 95 % over {})",
+            show("coordination_number"),
+            show("convexity_3d"),
+            show("convexity_2d"),
+            r.complete
+        );
+    }
+    if !r.not_started.is_empty() {
+        println!("  {} members not started", r.not_started.len());
+    }
+    if !r.paused.is_empty() || !r.not_started.is_empty() {
+        println!(
+            "  continue the paused members with --resume {}",
+            r.dir.display()
+        );
+    }
+    println!("wrote {} in {}", r.written.join(", "), r.dir.display());
+    if r.failures.is_empty() && !r.interrupted {
+        return Ok(());
+    }
+    let mut code = r
+        .failures
+        .iter()
+        .map(|(_, e)| exit_code(e))
+        .max()
+        .unwrap_or(0);
+    let mut msg = String::new();
+    if r.interrupted {
+        code = code.max(crate::interrupt::EXIT_CODE);
+        msg += &format!(
+            "interrupted: {} members paused, {} not started; continue with soot {} --resume {}",
+            r.paused.len(),
+            r.not_started.len(),
+            R::NAME,
+            r.dir.display()
+        );
+    }
+    if !r.failures.is_empty() {
+        if !msg.is_empty() {
+            msg.push('\n');
+        }
+        msg += &format!("{} of {} members failed:", r.failures.len(), r.members);
+    }
+    for (seed, e) in &r.failures {
+        msg += &format!(
+            "\n  seed {seed}: {}",
+            e.message().lines().next().unwrap_or("")
+        );
+    }
+    Err(CliError::with_code(msg, code))
+}
+
+/// Configurations of `seeds`, each resolved from `cfg_for(seed)`.
+pub fn members<C: SceneConfig>(
+    seeds: &[u64],
+    cfg_for: impl Fn(u64) -> Result<C, CliError>,
+) -> Result<Vec<(u64, C)>, CliError> {
+    seeds.iter().map(|&s| cfg_for(s).map(|c| (s, c))).collect()
+}

@@ -1,0 +1,23 @@
+//! The paper's scenes on one runner. A scene module lists the particles,
+//! models and walls it builds and the quantities it records
+//! ([`runner::Recipe`]); the runner ([`runner`]) owns the time loop, the
+//! guard, sampling, progress, pausing, checkpoints and resume, the time
+//! series, VTK/PVD snapshots, plots and `summary.json`; [`ensemble`] runs
+//! one member per seed on all cores. The CLI and the Python package only
+//! parse their arguments into a scene's configuration and call these
+//! functions: nothing here prints.
+//!
+//! Scenes: [`restructure`] (capillary compaction, paper section 3.2).
+#![warn(missing_docs)]
+
+pub mod aggregate;
+pub mod config;
+pub mod ensemble;
+pub mod error;
+pub mod files;
+pub mod output;
+pub mod restructure;
+pub mod runner;
+
+pub use error::{Result, SceneError};
+pub use runner::{Monitor, PauseFlag, Recipe, RunOptions, RunReport, Stop};
