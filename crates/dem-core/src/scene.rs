@@ -956,6 +956,10 @@ impl Scene {
             stored[k] = e;
         }
         if self.all.neighbours {
+            // After a restore, the pairs of the restored list.
+            if !self.columns_valid {
+                self.refresh_columns(p);
+            }
             // The same blocks as the last evaluation, at the same positions.
             for b in 0..block_count(self.store.ij.len(), self.pair_block) {
                 let (b0, b1) = self.fill_block(p, b, self.all);
@@ -1267,8 +1271,9 @@ mod tests {
             _: f64,
         ) {
         }
-        fn stored_energy(&self, _: &PairBatch, _: &Particles, _: HistoryRef<'_>) -> f64 {
-            0.0
+        fn stored_energy(&self, b: &PairBatch, _: &Particles, _: HistoryRef<'_>) -> f64 {
+            // One joule per record: the energy shows which pairs it saw.
+            b.pairs.len() as f64
         }
     }
 
@@ -1326,6 +1331,19 @@ mod tests {
         ));
         // A refused state leaves the scene as it was.
         assert_eq!(s.state, good);
+    }
+
+    /// The energy of a restored state, before any step, is that of the
+    /// state saved: the restored list's pairs are in the batches.
+    #[test]
+    fn energy_right_after_a_restore_sees_the_restored_pairs() {
+        let (mut p, mut s) = scene();
+        let want = s.energy(&mut p).stored;
+        assert_eq!(want, vec![("recorder", 1.0)]);
+        let bonds = BondList::from_pairs(&[[0, 1]], &p.pos).unwrap();
+        let mut fresh = Scene::new(vec![Box::new(Recorder)], bonds, 3.0, 20, &p).unwrap();
+        fresh.restore(s.state.clone(), &p).unwrap();
+        assert_eq!(fresh.energy(&mut p).stored, want);
     }
 
     /// Contact laws see the touching unbonded pairs only; a broken bond's
