@@ -84,6 +84,14 @@ pub enum CoreError {
         /// 1 / the fastest pair frequency, s.
         limit: f64,
     },
+    /// A wall, or the composition of walls and surface models, is invalid.
+    #[error("wall `{wall}`: {reason}")]
+    BadWall {
+        /// The wall's (or the surface model's) name.
+        wall: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A bond refers to a missing particle or joins a particle to itself.
     #[error("bond {index} ({i}, {j}) is invalid: {reason}")]
     BadBond {

@@ -6,7 +6,9 @@
 //! Each step the core computes the shared pair geometry once into
 //! [`PairBatch`]es and calls every model once per batch: the bonds, and each
 //! block of the neighbour list (one block up to [`batch::PAIR_BLOCK`] listed
-//! pairs); a scene pays only for the models it holds.
+//! pairs); a scene pays only for the models it holds. Walls (a substrate
+//! plane, a moving tip mesh) and their [`SurfaceModel`]s are composed apart,
+//! in [`walls`], and given to a scene that needs them.
 #![warn(missing_docs)]
 
 pub mod batch;
@@ -20,6 +22,7 @@ pub mod particles;
 pub mod scene;
 pub mod simd;
 pub mod stability;
+pub mod walls;
 
 pub use batch::{PairBatch, PairGeom};
 pub use bonds::BondList;
@@ -30,6 +33,9 @@ pub use model::{Damping, ForceAccum, HistoryMut, HistoryRef, PairModel, PairSour
 pub use neighbor::NeighborList;
 pub use particles::{Inertia, Particles};
 pub use scene::{EnergyReport, Quadrature, Scene, SceneState};
+pub use walls::{
+    SurfaceModel, Wall, WallAccum, WallBatch, WallContact, WallPath, WallState, Walls,
+};
 
 /// Re-exported vector type used throughout (metres, m/s, rad/s, N, N m).
 pub type Vec3 = nalgebra::Vector3<f64>;

@@ -43,6 +43,18 @@ pub enum Quadrature {
     Left,
 }
 
+impl Quadrature {
+    /// Work over a step of `dt` of a power that is `p0` at its start and
+    /// `p1` at its end, J.
+    #[inline]
+    pub fn work(self, dt: f64, p0: f64, p1: f64) -> f64 {
+        dt * match self {
+            Quadrature::Trapezoid => 0.5 * (p0 + p1),
+            Quadrature::Left => p0,
+        }
+    }
+}
+
 /// Energies of the current state, for conservation checks.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct EnergyReport {
@@ -50,10 +62,14 @@ pub struct EnergyReport {
     pub kinetic_translational: f64,
     /// Rotational kinetic energy, J.
     pub kinetic_rotational: f64,
-    /// Energy stored by each model (springs, van der Waals, capillary), J.
+    /// Energy stored by each model (springs, van der Waals, capillary), J:
+    /// the pair models, then the surface models of the walls.
     pub stored: Vec<(&'static str, f64)>,
-    /// Work dissipated so far by each model, J.
+    /// Work dissipated so far by each model, J, in the same order.
     pub dissipated: Vec<(&'static str, f64)>,
+    /// Work done so far on the particles by moving walls, J: energy that
+    /// entered the system from outside.
+    pub wall_work: f64,
 }
 
 impl EnergyReport {
@@ -63,9 +79,10 @@ impl EnergyReport {
             + self.kinetic_rotational
             + self.stored.iter().map(|s| s.1).sum::<f64>()
     }
-    /// Mechanical energy plus the dissipated work: conserved by the exact dynamics, J.
+    /// Mechanical energy plus the dissipated work, minus the work moving
+    /// walls did on the particles: conserved by the exact dynamics, J.
     pub fn total(&self) -> f64 {
-        self.mechanical() + self.dissipated.iter().map(|s| s.1).sum::<f64>()
+        self.mechanical() + self.dissipated.iter().map(|s| s.1).sum::<f64>() - self.wall_work
     }
 }
 
@@ -117,6 +134,8 @@ pub struct Scene {
     slow_accum: ForceAccum,
     /// Whether `slow_accum` holds them.
     slow_valid: bool,
+    /// The walls and their surface models, if any ([`Scene::set_walls`]).
+    pub(crate) walls: Option<Box<crate::walls::Walls>>,
 }
 
 /// Which of a scene's models an evaluation runs, and what they need of it.
@@ -246,6 +265,7 @@ impl Scene {
             all: PassNeeds::of(&models, |_| true),
             slow_accum: ForceAccum::new(p.len()),
             slow_valid: false,
+            walls: None,
             models,
         })
     }
@@ -337,6 +357,9 @@ impl Scene {
         self.columns_valid = false;
         self.invalidate_candidates(false);
         self.slow_valid = false;
+        if let Some(w) = &mut self.walls {
+            w.invalidate();
+        }
         Ok(())
     }
 
@@ -558,8 +581,18 @@ impl Scene {
             }
         }
         let s = stability::pair_inverse_mass(p);
+        let (mut w2, mut lam) = ([0.0; 4], [0.0; 4]);
+        for d in 0..4 {
+            (w2[d], lam[d]) = (k[d] * s[d], g[d] * s[d]);
+        }
+        if let Some(walls) = &self.walls {
+            let (ww, wl) = walls.stability_terms(p);
+            for d in 0..4 {
+                (w2[d], lam[d]) = (w2[d] + ww[d], lam[d] + wl[d]);
+            }
+        }
         (0..4)
-            .map(|d| integrator.oscillator_critical_dt((k[d] * s[d]).sqrt(), g[d] * s[d]))
+            .map(|d| integrator.oscillator_critical_dt(w2[d].sqrt(), lam[d]))
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -600,10 +633,12 @@ impl Scene {
     pub fn max_pair_frequency(&self, p: &Particles) -> f64 {
         let k = self.stiffness();
         let s = stability::pair_inverse_mass(p);
+        let walls = self.walls.as_ref().map(|w| w.stability_terms(p).0);
         [k.normal, k.tangential, k.rolling, k.torsion]
             .iter()
             .zip(s)
             .map(|(k, s)| k * s)
+            .chain(walls.into_iter().flatten())
             .fold(0.0f64, f64::max)
             .sqrt()
     }
@@ -826,6 +861,14 @@ impl Scene {
         self.maybe_rebuild(p);
         self.fill_bonds(p);
         self.evaluate(p, dt, rule, false);
+        if let Some(w) = &mut self.walls {
+            let (t, skin, a) = (
+                self.state.time + dt,
+                self.state.neighbors.skin,
+                &mut self.accum,
+            );
+            w.evaluate(p, (t, dt, rule), skin, (&mut a.force, &mut a.torque));
+        }
         std::mem::swap(&mut p.force, &mut self.accum.force);
         std::mem::swap(&mut p.torque, &mut self.accum.torque);
         self.state.neighbors.tick();
@@ -930,11 +973,7 @@ impl Scene {
                 continue;
             }
             let p0 = self.state.last_power[k];
-            self.state.dissipated[k] += loss
-                + dt * match rule {
-                    Quadrature::Trapezoid => 0.5 * (p0 + p1),
-                    Quadrature::Left => p0,
-                };
+            self.state.dissipated[k] += loss + rule.work(dt, p0, p1);
             self.state.last_power[k] = p1;
         }
     }
@@ -977,22 +1016,31 @@ impl Scene {
                 }
             }
         }
-        let stored = self
+        let mut stored: Vec<_> = self
             .models
             .iter()
             .zip(stored)
             .map(|(m, e)| (m.name(), e))
             .collect();
+        let mut dissipated: Vec<_> = self
+            .models
+            .iter()
+            .zip(&self.state.dissipated)
+            .map(|(m, d)| (m.name(), *d))
+            .collect();
+        let mut wall_work = 0.0;
+        if let Some(w) = &mut self.walls {
+            let [s, d] = w.energies(p, self.state.time, self.state.neighbors.skin);
+            stored.extend(s);
+            dissipated.extend(d);
+            wall_work = w.work();
+        }
         EnergyReport {
             kinetic_translational: p.kinetic_translational(),
             kinetic_rotational: p.kinetic_rotational(),
             stored,
-            dissipated: self
-                .models
-                .iter()
-                .zip(&self.state.dissipated)
-                .map(|(m, d)| (m.name(), *d))
-                .collect(),
+            dissipated,
+            wall_work,
         }
     }
 
