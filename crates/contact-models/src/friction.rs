@@ -1,10 +1,12 @@
 //! Frictional (non-bonded) contact after Luding (2008), paper section 2.1.3, Eqs. 13-17.
 
-use crate::kernels::{coulomb_spring, coulomb_spring_scalar, rotate_spring, spring_energy};
+use crate::kernels::{
+    coulomb_spring, coulomb_spring_scalar, rotate_spring, spring_energy, Kinematics,
+};
 use crate::lanes::{run_chunks, Chunk, Col, LANES};
 use crate::{check, ParamError};
 use dem_core::{
-    ForceAccum, HistoryMut, HistoryRef, PairBatch, PairGeom, PairModel, PairSource, Particles,
+    ForceAccum, HistoryMut, HistoryRef, PairBatch, PairGeom, PairModel, PairSource, Particles, Vec3,
 };
 use serde::{Deserialize, Serialize};
 
@@ -76,6 +78,58 @@ impl FrictionParams {
     }
 }
 
+/// The configuration keys of the fields of [`FrictionParams`] in section
+/// `$section`, in the order [`validate`] checks them.
+macro_rules! friction_keys {
+    ($section:literal) => {
+        [
+            concat!($section, ".k_n"),
+            concat!($section, ".k_t"),
+            concat!($section, ".k_r"),
+            concat!($section, ".k_o"),
+            concat!($section, ".gamma_n"),
+            concat!($section, ".gamma_t"),
+            concat!($section, ".gamma_r"),
+            concat!($section, ".gamma_o"),
+            concat!($section, ".mu_t"),
+            concat!($section, ".mu_r"),
+            concat!($section, ".mu_o"),
+            concat!($section, ".phi_t"),
+            concat!($section, ".phi_r"),
+            concat!($section, ".phi_o"),
+        ]
+    };
+}
+pub(crate) use friction_keys;
+
+/// Stiffnesses > 0, dampings and static coefficients >= 0, dynamic ratios
+/// in [0, 1] (dynamic friction cannot exceed static); errors name the
+/// parameter by its key in `keys` ([`friction_keys`]).
+pub(crate) fn validate(p: &FrictionParams, keys: [&'static str; 14]) -> Result<(), ParamError> {
+    let stiff = [p.k_n, p.k_t, p.k_r, p.k_o];
+    let others = [
+        p.gamma_n, p.gamma_t, p.gamma_r, p.gamma_o, p.mu_t, p.mu_r, p.mu_o,
+    ];
+    for (k, &v) in stiff.iter().enumerate() {
+        check(keys[k], v, 0.0, true)?;
+    }
+    for (k, &v) in others.iter().enumerate() {
+        check(keys[4 + k], v, 0.0, false)?;
+    }
+    for (k, v) in [p.phi_t, p.phi_r, p.phi_o].into_iter().enumerate() {
+        let name = keys[11 + k];
+        check(name, v, 0.0, false)?;
+        if v > 1.0 {
+            return Err(ParamError {
+                name,
+                value: v,
+                reason: "must be <= 1 (dynamic friction cannot exceed static)".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Dissipation of a capped spring: while static, its dashpot's power; while
 /// slipping, the work the applied force extracted from the particles over
 /// the step minus the energy the spring kept (`new2`, `old2`: squared spring
@@ -96,6 +150,124 @@ fn spring_loss(
     let slip_loss = f_dot_rate * dt - 0.5 * k * (new2 - old2);
     *loss += if slip { slip_loss } else { 0.0 };
     *power += if slip { 0.0 } else { eta_rate2 };
+}
+
+/// One Luding contact (paper Eqs. 12-17) with the coefficients `c`, unit
+/// normal `n` from i to j, surface gap `gap` < 0, kinematics `k` (drift
+/// velocities: they advance the springs) and `kd` (predicted velocities:
+/// the dashpots see them), and the springs (tangential, rolling, torsion)
+/// of the previous step. Shared by the pair law and the wall law, which
+/// differ only in their kinematics and levers.
+#[inline(always)]
+pub(crate) fn luding_contact(
+    c: &FrictionParams,
+    n: &Vec3,
+    gap: f64,
+    (k, kd): (&Kinematics, &Kinematics),
+    springs: (Vec3, Vec3, f64),
+    dt: f64,
+) -> LudingOut {
+    let n = *n;
+    // Normal: repulsive spring-dashpot on the overlap, never attractive.
+    let ov = -gap;
+    let ov_rate = -kd.normal_rate(&n);
+    let f_el = c.k_n * ov;
+    let f_n = (f_el + c.gamma_n * ov_rate).max(0.0);
+    let mut pw = (f_n - f_el) * ov_rate;
+    let mut ls = 0.0;
+    // Tangential, rolling, torsion: rotate, advance with the drift rates,
+    // then the test force decides static or dynamic (Eqs. 13-17).
+    let (h_t, h_r, h_o) = springs;
+    let old_t = rotate_spring(&h_t, &n);
+    let vt = kd.tangential_rate(&n);
+    let (f_t, xt, slip_t) = coulomb_spring(
+        old_t + k.tangential_rate(&n) * dt,
+        &vt,
+        c.k_t,
+        c.gamma_t,
+        c.mu_t * f_n,
+        c.phi_t * c.mu_t * f_n,
+    );
+    spring_loss(
+        &mut pw,
+        &mut ls,
+        slip_t,
+        f_t.dot(&vt),
+        c.gamma_t * vt.norm_squared(),
+        c.k_t,
+        xt.norm_squared(),
+        old_t.norm_squared(),
+        dt,
+    );
+    let old_r = rotate_spring(&h_r, &n);
+    let vr = kd.rolling_rate(&n);
+    let (f_r, xr, slip_r) = coulomb_spring(
+        old_r + k.rolling_rate(&n) * dt,
+        &vr,
+        c.k_r,
+        c.gamma_r,
+        c.mu_r * f_n,
+        c.phi_r * c.mu_r * f_n,
+    );
+    spring_loss(
+        &mut pw,
+        &mut ls,
+        slip_r,
+        f_r.dot(&vr),
+        c.gamma_r * vr.norm_squared(),
+        c.k_r,
+        xr.norm_squared(),
+        old_r.norm_squared(),
+        dt,
+    );
+    let old_o = h_o;
+    let vo = kd.torsion_rate(&n);
+    let (f_o, xo, slip_o) = coulomb_spring_scalar(
+        old_o + k.torsion_rate(&n) * dt,
+        vo,
+        c.k_o,
+        c.gamma_o,
+        c.mu_o * f_n,
+        c.phi_o * c.mu_o * f_n,
+    );
+    spring_loss(
+        &mut pw,
+        &mut ls,
+        slip_o,
+        f_o * vo,
+        c.gamma_o * vo * vo,
+        c.k_o,
+        xo * xo,
+        old_o * old_o,
+        dt,
+    );
+    LudingOut {
+        f_n,
+        f_t,
+        f_r,
+        f_o,
+        springs: (xt, xr, xo),
+        power: pw,
+        loss: ls,
+    }
+}
+
+/// What [`luding_contact`] returns.
+pub(crate) struct LudingOut {
+    /// Normal force magnitude, repulsive (>= 0): the force on i is -f_n n, N.
+    pub f_n: f64,
+    /// Tangential force on i at the contact point, N.
+    pub f_t: Vec3,
+    /// Rolling quasi-force, N.
+    pub f_r: Vec3,
+    /// Torsion quasi-force along n, N.
+    pub f_o: f64,
+    /// The springs to store: tangential, rolling, torsion, m.
+    pub springs: (Vec3, Vec3, f64),
+    /// Dashpot power, W.
+    pub power: f64,
+    /// Energy lost in slip this step, J.
+    pub loss: f64,
 }
 
 /// Whether a record is a frictional contact: unbonded and overlapping.
@@ -122,31 +294,7 @@ impl LudingFriction {
     /// Validate: stiffnesses > 0, dampings and static coefficients >= 0,
     /// dynamic ratios in [0, 1] (dynamic friction cannot exceed static).
     pub fn new(p: FrictionParams) -> Result<Self, ParamError> {
-        check("friction.k_n", p.k_n, 0.0, true)?;
-        check("friction.k_t", p.k_t, 0.0, true)?;
-        check("friction.k_r", p.k_r, 0.0, true)?;
-        check("friction.k_o", p.k_o, 0.0, true)?;
-        check("friction.gamma_n", p.gamma_n, 0.0, false)?;
-        check("friction.gamma_t", p.gamma_t, 0.0, false)?;
-        check("friction.gamma_r", p.gamma_r, 0.0, false)?;
-        check("friction.gamma_o", p.gamma_o, 0.0, false)?;
-        check("friction.mu_t", p.mu_t, 0.0, false)?;
-        check("friction.mu_r", p.mu_r, 0.0, false)?;
-        check("friction.mu_o", p.mu_o, 0.0, false)?;
-        for (name, v) in [
-            ("friction.phi_t", p.phi_t),
-            ("friction.phi_r", p.phi_r),
-            ("friction.phi_o", p.phi_o),
-        ] {
-            check(name, v, 0.0, false)?;
-            if v > 1.0 {
-                return Err(ParamError {
-                    name,
-                    value: v,
-                    reason: "must be <= 1 (dynamic friction cannot exceed static)".into(),
-                });
-            }
-        }
+        validate(&p, friction_keys!("friction"))?;
         Ok(Self { p })
     }
 
@@ -159,91 +307,18 @@ impl LudingFriction {
     /// and the energy lost in slip over the lanes in use.
     #[inline(always)]
     fn springs(&self, ch: &mut Chunk, dt: f64) -> (f64, f64) {
-        let c = &self.p;
         let (mut power, mut loss): (Col, Col) = ([0.0; LANES], [0.0; LANES]);
         for l in 0..LANES {
             let n = ch.n.at(l);
             let (k, kd) = ch.kinematics(l);
-            // Normal: repulsive spring-dashpot on the overlap, never attractive.
-            let ov = -ch.gap[l];
-            let ov_rate = -kd.normal_rate(&n);
-            let f_el = c.k_n * ov;
-            let f_n = (f_el + c.gamma_n * ov_rate).max(0.0);
-            let mut pw = (f_n - f_el) * ov_rate;
-            let mut ls = 0.0;
-            // Tangential, rolling, torsion: rotate, advance with the drift rates,
-            // then the test force decides static or dynamic (Eqs. 13-17).
-            let (h_t, h_r, h_o) = ch.springs(l);
-            let old_t = rotate_spring(&h_t, &n);
-            let vt = kd.tangential_rate(&n);
-            let (f_t, xt, slip_t) = coulomb_spring(
-                old_t + k.tangential_rate(&n) * dt,
-                &vt,
-                c.k_t,
-                c.gamma_t,
-                c.mu_t * f_n,
-                c.phi_t * c.mu_t * f_n,
-            );
-            spring_loss(
-                &mut pw,
-                &mut ls,
-                slip_t,
-                f_t.dot(&vt),
-                c.gamma_t * vt.norm_squared(),
-                c.k_t,
-                xt.norm_squared(),
-                old_t.norm_squared(),
-                dt,
-            );
-            let old_r = rotate_spring(&h_r, &n);
-            let vr = kd.rolling_rate(&n);
-            let (f_r, xr, slip_r) = coulomb_spring(
-                old_r + k.rolling_rate(&n) * dt,
-                &vr,
-                c.k_r,
-                c.gamma_r,
-                c.mu_r * f_n,
-                c.phi_r * c.mu_r * f_n,
-            );
-            spring_loss(
-                &mut pw,
-                &mut ls,
-                slip_r,
-                f_r.dot(&vr),
-                c.gamma_r * vr.norm_squared(),
-                c.k_r,
-                xr.norm_squared(),
-                old_r.norm_squared(),
-                dt,
-            );
-            let old_o = h_o;
-            let vo = kd.torsion_rate(&n);
-            let (f_o, xo, slip_o) = coulomb_spring_scalar(
-                old_o + k.torsion_rate(&n) * dt,
-                vo,
-                c.k_o,
-                c.gamma_o,
-                c.mu_o * f_n,
-                c.phi_o * c.mu_o * f_n,
-            );
-            spring_loss(
-                &mut pw,
-                &mut ls,
-                slip_o,
-                f_o * vo,
-                c.gamma_o * vo * vo,
-                c.k_o,
-                xo * xo,
-                old_o * old_o,
-                dt,
-            );
-            ch.set_springs(l, xt, xr, xo);
-            ch.f_n[l] = -f_n;
-            ch.f_t.set(l, f_t);
-            ch.f_r.set(l, f_r);
-            ch.f_o[l] = f_o;
-            power[l] = pw;
-            loss[l] = ls;
+            let o = luding_contact(&self.p, &n, ch.gap[l], (&k, &kd), ch.springs(l), dt);
+            ch.set_springs(l, o.springs.0, o.springs.1, o.springs.2);
+            ch.f_n[l] = -o.f_n;
+            ch.f_t.set(l, o.f_t);
+            ch.f_r.set(l, o.f_r);
+            ch.f_o[l] = o.f_o;
+            power[l] = o.power;
+            loss[l] = o.loss;
         }
         (power[..ch.m].iter().sum(), loss[..ch.m].iter().sum())
     }

@@ -8,7 +8,8 @@
 //! every force computed is the force on i, and j receives its opposite.
 //! With this orientation the contact-point velocity of j relative to i is
 //! `v_j - v_i - (a_i w_i + a_j w_j) x n`: the signs of the paper's Eq. 4 hold
-//! only for `n` pointing from j to i.
+//! only for `n` pointing from j to i. The wall laws ([`wall`]) take the
+//! wall as j, in the limit r_j -> infinity.
 #![warn(missing_docs)]
 
 /// `PairModel::stiffness` and `PairModel::damping` of a model whose
@@ -43,6 +44,7 @@ pub mod kernels;
 pub mod lanes;
 pub mod necks;
 pub mod vdw;
+pub mod wall;
 
 pub use bond::{BondParams, ElasticBond};
 pub use capillary::{Capillary, CapillaryParams};
@@ -50,6 +52,7 @@ pub use error::ParamError;
 pub use friction::{FrictionParams, LudingFriction};
 pub use necks::{select_necks, NeckRule};
 pub use vdw::{Hamaker, VdwParams};
+pub use wall::{WallFriction, WallHamaker, WallVdwParams};
 
 /// Check that a coefficient is finite and at least `min` (or above it when `strict`).
 pub(crate) fn check(
