@@ -2,17 +2,21 @@
 //! for one bonded pair, where the estimate has no network slack, each
 //! integrator stays bounded just below it and blows up just above it, with
 //! the paper's dashpots and without them. On a generated aggregate the
-//! estimate is a safe bound that is not far from the true limit.
+//! estimate is a safe bound that is not far from the true limit. The bond
+//! network's factor bounds the largest Laplacian eigenvalue from above on
+//! random graphs, exactly on trees.
 
 #[path = "../benches/common/mod.rs"]
 #[allow(dead_code)] // the bench scenes; this file uses the aggregate only
 mod common;
 
 use contact_models::{BondParams, ElasticBond};
+use dem_core::stability::laplacian_bound;
 use dem_core::{
     BondList, CoreError, Inertia, Integrator, PairModel, Particles, Scene, SemiImplicitEuler, Vec3,
     VelocityVerlet,
 };
+use proptest::prelude::*;
 
 /// Two of the paper's particles joined by one neck, moving and spinning.
 fn bonded_pair(bond: BondParams) -> (Particles, Scene) {
@@ -131,13 +135,14 @@ fn aggregate_stays_bounded(
     (true, dt)
 }
 
-/// The estimate bounds the stiffest mode by the bond graph's largest
-/// Laplacian eigenvalue and by 12 contacts per particle, so on a real
-/// aggregate the true limit lies above it. Measured with this function:
-/// both integrators, at 70 and 100 % necks, are stable at 1.5 times their
-/// estimate and unstable at 2 times. So 0.9 must hold and 3 must fail: an
-/// estimate that is unsafe fails the first, one more than three times too
-/// strict fails the second.
+/// The estimate bounds the stiffest mode by a bound on the bond graph's
+/// largest Laplacian eigenvalue and by 12 contacts per particle, so on a
+/// real aggregate the true limit lies above it. Measured with this
+/// function: both integrators, at 70 and 100 % necks, are stable at 1.5
+/// times their estimate and unstable at 2 times (velocity Verlet at 100 %:
+/// estimate 2.16e-14 s, stable at 1.7 times, 3.67e-14 s, not at 1.8). So
+/// 0.9 must hold and 3 must fail: an estimate that is unsafe fails the
+/// first, one more than three times too strict fails the second.
 #[test]
 fn on_an_aggregate_the_estimate_is_safe_and_within_three_times_the_true_limit() {
     for necking in [1.0, 0.7] {
@@ -155,5 +160,66 @@ fn on_an_aggregate_the_estimate_is_safe_and_within_three_times_the_true_limit() 
                 );
             }
         }
+    }
+}
+
+/// The largest eigenvalue of the Laplacian of `edges` over `n` nodes, by
+/// nalgebra's symmetric eigensolver.
+fn exact_laplacian_max(n: usize, edges: &[[u32; 2]]) -> f64 {
+    let mut l = nalgebra::DMatrix::<f64>::zeros(n, n);
+    for &[i, j] in edges {
+        let (i, j) = (i as usize, j as usize);
+        l[(i, i)] += 1.0;
+        l[(j, j)] += 1.0;
+        l[(i, j)] -= 1.0;
+        l[(j, i)] -= 1.0;
+    }
+    l.symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+}
+
+proptest! {
+    /// On any graph, at any iteration count, the bound is at or above the
+    /// exact eigenvalue (the solver's error, 1e-12 of values up to 24, is
+    /// far below the bound's 1e-12 inflation plus its own tolerance here).
+    #[test]
+    fn the_network_bound_is_never_below_the_largest_laplacian_eigenvalue(
+        n in 2usize..14,
+        pairs in proptest::collection::vec((0u32..14, 0u32..14), 0..40),
+        iterations in 0usize..300,
+    ) {
+        let mut edges: Vec<[u32; 2]> = pairs
+            .into_iter()
+            .filter(|&(i, j)| i != j && (i as usize) < n && (j as usize) < n)
+            .map(|(i, j)| [i.min(j), i.max(j)])
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+        let exact = exact_laplacian_max(n, &edges);
+        let bound = laplacian_bound(n, &edges, iterations);
+        prop_assert!(bound >= exact - 1e-10 * exact.max(1.0), "{bound} < {exact} for {edges:?}");
+    }
+
+    /// On a tree (bipartite) the spectral radius of Q = D + A equals the
+    /// Laplacian's largest eigenvalue, and the power iteration reaches it:
+    /// 20,000 iterations contract the error by (lambda_2 / lambda_1)^20000,
+    /// below 1e-6 for trees of up to 16 nodes.
+    #[test]
+    fn on_trees_the_network_bound_is_the_largest_laplacian_eigenvalue(
+        parents in proptest::collection::vec(0.0f64..1.0, 1..16),
+    ) {
+        // Node k + 1 hangs from a node below it.
+        let edges: Vec<[u32; 2]> = parents
+            .iter()
+            .enumerate()
+            .map(|(k, &u)| [(u * (k + 1) as f64) as u32, k as u32 + 1])
+            .collect();
+        let n = parents.len() + 1;
+        let exact = exact_laplacian_max(n, &edges);
+        let bound = laplacian_bound(n, &edges, 20_000);
+        prop_assert!((bound - exact).abs() <= 1e-6 * exact, "{bound} vs {exact} for {edges:?}");
     }
 }

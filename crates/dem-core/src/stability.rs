@@ -79,21 +79,77 @@ pub fn bisect_critical_dt(
     lo
 }
 
-/// Anderson-Morley bound on the largest eigenvalue of the graph Laplacian of
-/// `edges` over `n` nodes (max over edges of deg(i) + deg(j)), divided by its
-/// value 2 for a single pair: how much stiffer, and more damped, the stiffest
-/// collective mode of a network of identical springs is than one pair. Zero
-/// without edges.
-pub fn network_factor(n: usize, edges: &[[u32; 2]]) -> f64 {
+/// Power iterations of [`laplacian_bound`] in [`network_factor`]. Each costs
+/// one pass over the edges; the bound is taken at every one and the least is
+/// kept, so more only tighten it (on the generated 150-particle aggregates
+/// the bound has settled to 1e-3 well before; `tests/stability.rs`).
+pub const NETWORK_ITERATIONS: usize = 200;
+
+/// An upper bound on the largest eigenvalue of the graph Laplacian
+/// L = D - A of `edges` over `n` nodes, after `iterations` power iterations
+/// on the signless Laplacian Q = D + A (0 without edges).
+///
+/// lambda_max(L) <= rho(Q): |L| entrywise is Q, and the spectral radius of
+/// a matrix is at most that of its entrywise absolute value; the two are
+/// equal when every component of the graph is bipartite (a tree, a chain
+/// of necks). For any nonnegative matrix and positive vector x, rho(Q) <=
+/// max_i (Q x)_i / x_i (Collatz-Wielandt: that maximum is the norm of Q in
+/// the max-norm weighted by x, and a spectral radius is at most any induced
+/// norm). So every iterate x_k = Q^k 1 (positive on the nodes with edges,
+/// since Q's diagonal is their degree; isolated nodes have eigenvalue 0 and
+/// are left out) gives an upper bound, and the least over the iterations is
+/// kept, inflated by 1e-12 for the rounding of the sums. The Anderson-Morley
+/// bound max over edges of deg(i) + deg(j), which the first iterates
+/// already approach, caps it. Deterministic: a fixed count of sequential
+/// passes, O(edges) each.
+pub fn laplacian_bound(n: usize, edges: &[[u32; 2]], iterations: usize) -> f64 {
     let mut deg = vec![0u32; n];
     for &[i, j] in edges {
         deg[i as usize] += 1;
         deg[j as usize] += 1;
     }
-    edges
+    let mut best = edges
         .iter()
-        .map(|&[i, j]| (deg[i as usize] + deg[j as usize]) as f64 / 2.0)
-        .fold(0.0, f64::max)
+        .map(|&[i, j]| f64::from(deg[i as usize] + deg[j as usize]))
+        .fold(0.0, f64::max);
+    if best == 0.0 {
+        return 0.0;
+    }
+    let d: Vec<f64> = deg.iter().map(|&k| f64::from(k)).collect();
+    let (mut x, mut y) = (vec![1.0; n], vec![0.0; n]);
+    for _ in 0..iterations {
+        // y = Q x.
+        for (yi, (di, xi)) in y.iter_mut().zip(d.iter().zip(&x)) {
+            *yi = di * xi;
+        }
+        for &[i, j] in edges {
+            let (i, j) = (i as usize, j as usize);
+            y[i] += x[j];
+            y[j] += x[i];
+        }
+        let (mut ratio, mut top) = (0.0f64, 0.0f64);
+        for k in 0..n {
+            if deg[k] > 0 {
+                ratio = ratio.max(y[k] / x[k]);
+                top = top.max(y[k]);
+            }
+        }
+        best = best.min(ratio * (1.0 + 1e-12));
+        // Scaled to a largest entry of 1: no overflow, the ratios unchanged.
+        let scale = 1.0 / top;
+        for (xi, yi) in x.iter_mut().zip(&y) {
+            *xi = yi * scale;
+        }
+    }
+    best
+}
+
+/// [`laplacian_bound`] with [`NETWORK_ITERATIONS`], divided by its value 2
+/// for a single pair: how much stiffer, and more damped, the stiffest
+/// collective mode of a network of identical springs is than one pair. Zero
+/// without edges.
+pub fn network_factor(n: usize, edges: &[[u32; 2]]) -> f64 {
+    laplacian_bound(n, edges, NETWORK_ITERATIONS) / 2.0
 }
 
 /// Largest effective inverse mass of a pair of particles, per degree of
@@ -198,7 +254,19 @@ mod tests {
     fn network_factor_of_small_graphs() {
         assert_eq!(network_factor(2, &[]), 0.0);
         assert_eq!(network_factor(2, &[[0, 1]]), 1.0);
-        // A star of four leaves: the centre has degree 4, each edge sums to 5.
-        assert_eq!(network_factor(5, &[[0, 1], [0, 2], [0, 3], [0, 4]]), 2.5);
+        // A star of four leaves: L's eigenvalues are 0, 1, 1, 1 and 5, and
+        // a star is bipartite, so the bound is exact (the Anderson-Morley
+        // bound 4 + 1 is too). Both to round-off (1e-12 of inflation).
+        let star = network_factor(5, &[[0, 1], [0, 2], [0, 3], [0, 4]]);
+        assert!((star - 2.5).abs() <= 1e-11, "{star}");
+        // A triangle: L's eigenvalues 0, 3, 3; Q's largest is 4 (not
+        // bipartite), as is Anderson-Morley's 2 + 2.
+        let tri = network_factor(3, &[[0, 1], [1, 2], [0, 2]]);
+        assert!((tri - 2.0).abs() <= 1e-11, "{tri}");
+        // A chain of 5: L's largest eigenvalue is 2 + 2 cos(pi / 5) = 3.618,
+        // below Anderson-Morley's 4; isolated nodes change nothing.
+        let chain = [[0, 1], [1, 2], [2, 3], [3, 4]];
+        let want = 1.0 + (std::f64::consts::PI / 5.0).cos();
+        assert!((network_factor(8, &chain) - want).abs() <= 1e-9 * want);
     }
 }
