@@ -288,6 +288,8 @@ pub struct Walls {
     /// Whether `batches` hold the pairs of the current positions.
     batches_valid: bool,
     accum: WallAccum,
+    /// Each wall's power at the evaluation in progress.
+    wall_power: Vec<f64>,
     /// Spare history buffers for the merge of each evaluation.
     spare_keys: Vec<[u32; 2]>,
     spare_history: Vec<f64>,
@@ -386,6 +388,7 @@ impl Walls {
             batches: vec![Vec::new(); nm],
             batches_valid: false,
             accum: WallAccum::default(),
+            wall_power: Vec::new(),
             spare_keys: Vec::new(),
             spare_history: Vec::new(),
         })
@@ -771,9 +774,10 @@ impl Walls {
         self.update_history();
         self.fill_batches();
         let nw = self.walls.len();
-        let mut loads = vec![WallLoad::default(); nw];
-        let mut wall_power = vec![0.0; nw];
-        let reference: Vec<Vec3> = (0..nw).map(|w| self.reference_point(w)).collect();
+        self.state.loads.fill(WallLoad::default());
+        let wall_power = &mut self.wall_power;
+        wall_power.clear();
+        wall_power.resize(nw, 0.0);
         for (m, model) in self.models.iter().enumerate() {
             let batch = &self.batches[m];
             self.accum.reset(batch.len());
@@ -791,27 +795,27 @@ impl Walls {
                 let (i, w) = (c.i as usize, c.wall as usize);
                 force[i] += f;
                 torque[i] += tq;
-                loads[w].force -= f;
-                loads[w].torque -= (p.pos[i] - reference[w]).cross(&f) + tq;
+                let (load, o) = (&mut st.loads[w], self.walls[w].reference + self.offset[w]);
+                load.force -= f;
+                load.torque -= (p.pos[i] - o).cross(&f) + tq;
                 wall_power[w] += f.dot(&c.v_wall);
             }
             let (p0, p1) = (st.last_power[m], self.accum.power);
             st.dissipated[m] += self.accum.dissipated + rule.work(dt, p0, p1);
             st.last_power[m] = p1;
         }
-        for c in &self.contacts {
-            loads[c.wall as usize].touching += (c.gap < 0.0) as u32;
-        }
         let st = &mut self.state;
+        for c in &self.contacts {
+            st.loads[c.wall as usize].touching += (c.gap < 0.0) as u32;
+        }
         for (work, (&p0, &p1)) in st
             .work
             .iter_mut()
-            .zip(st.wall_power.iter().zip(&wall_power))
+            .zip(st.wall_power.iter().zip(wall_power.iter()))
         {
             *work += rule.work(dt, p0, p1);
         }
-        st.wall_power = wall_power;
-        st.loads = loads;
+        std::mem::swap(&mut st.wall_power, wall_power);
     }
 
     /// [(name, stored energy)] and [(name, dissipated work)] of each surface
