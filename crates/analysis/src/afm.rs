@@ -38,6 +38,16 @@ impl AfmFilter {
         }
     }
 
+    /// A filter in the state `(x1, g)` of [`AfmFilter::state`] (resuming a saved run).
+    pub fn from_state(omega0: f64, x1: f64, g: f64) -> Self {
+        Self { omega0, x1, g }
+    }
+
+    /// The state: the first section's output and the apparent force.
+    pub fn state(&self) -> (f64, f64) {
+        (self.x1, self.g)
+    }
+
     /// Apply input `force` for a time `dt` and return the apparent (measured) force at
     /// the end of the interval.
     #[inline]

@@ -2,7 +2,9 @@
 //! validated library configurations, runs, and reports. Only this crate prints.
 
 mod analyze;
+mod deposit;
 mod generate;
+mod indent;
 mod interrupt;
 mod output;
 mod progress;
@@ -25,10 +27,10 @@ struct Cli {
 enum Command {
     /// Generate fractal aggregates by tunable aggregation (Df, kf).
     Generate(generate::Args),
-    /// Deposit an aggregate on a substrate (not implemented yet).
-    Deposit,
-    /// Indent a deposited aggregate with an AFM tip (not implemented yet).
-    Indent,
+    /// Deposit an aggregate on a substrate (paper section 3.1.1).
+    Deposit(Box<deposit::Args>),
+    /// Indent a deposited aggregate with an AFM tip (paper section 3.1.2).
+    Indent(Box<indent::Args>),
     /// Restructure an aggregate by capillary forces (paper section 3.2).
     Restructure(Box<restructure::Args>),
     /// Coordination number, convexity and fractal parameters of aggregates.
@@ -118,9 +120,14 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Generate(a) => generate::run(a),
-        Command::Deposit | Command::Indent => Err(output::CliError::usage(
-            "this scene is not implemented yet; available: generate, restructure, analyze",
-        )),
+        Command::Deposit(a) => {
+            simd_note();
+            deposit::run(*a)
+        }
+        Command::Indent(a) => {
+            simd_note();
+            indent::run(*a)
+        }
         Command::Restructure(a) => {
             simd_note();
             restructure::run(*a)

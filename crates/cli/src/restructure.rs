@@ -12,7 +12,7 @@
 //! ensemble, the largest code of its failed members.
 
 use crate::output::CliError;
-use crate::scene::{self, Common};
+use crate::scene::{self, RunArgs};
 use scenes::config::FileExtras;
 use scenes::ensemble;
 use scenes::restructure::{Config, Overrides, Restructure};
@@ -56,13 +56,6 @@ pub struct Args {
     /// on multiples of K, and a pause waits for the next one.
     #[arg(long, value_name = "K", conflicts_with = "resume")]
     pub slow_every: Option<u32>,
-    /// Run an ensemble, one member per seed (e.g. 1-8 or 1,3,10-12), each in
-    /// DIR/seed-S, with ensemble.csv and ensemble.json over them.
-    #[arg(long, value_name = "LIST", conflicts_with_all = ["seed", "resume"])]
-    pub seeds: Option<String>,
-    /// Members run at once in an ensemble (default: the number of cores).
-    #[arg(long, value_name = "N")]
-    pub jobs: Option<usize>,
     /// Primary particles of the generated aggregate.
     #[arg(long, conflicts_with = "aggregate")]
     pub n: Option<usize>,
@@ -76,42 +69,18 @@ pub struct Args {
     /// columns x y z r or r x y z in metres, nanometres or radius units, legacy VTK).
     #[arg(long, value_name = "FILE")]
     pub aggregate: Option<PathBuf>,
-    /// Output directory (default: a new folder under runs/).
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Time-series intervals over the run (rows = samples + 1).
-    #[arg(long, value_name = "K")]
-    pub samples: Option<u64>,
-    /// Write a VTK snapshot every K steps (plus restructure.pvd for ParaView).
-    #[arg(long, value_name = "K")]
-    pub vtk_every: Option<u64>,
-    /// Draw plot.png of coordination number and convexity against time.
-    #[arg(long)]
-    pub plot: bool,
-    /// Write checkpoint.bin every K steps.
-    #[arg(long, value_name = "K")]
-    pub checkpoint_every: Option<u64>,
-    /// Stop after K steps in this invocation, writing a checkpoint (continue with --resume).
-    #[arg(long, value_name = "K")]
-    pub max_steps: Option<u64>,
     /// Continue the run whose checkpoint is in DIR (writes its outputs there).
     #[arg(long, value_name = "DIR", conflicts_with_all = [
         "config", "necking", "dt", "duration", "psi", "seed", "n", "df", "kf", "aggregate",
-        "out", "samples", "vtk_every", "plot", "checkpoint_every", "until_steady",
+        "until_steady",
     ])]
     pub resume: Option<PathBuf>,
     /// Stop early once coordination number and 3D convexity are steady ([steady] section).
     #[arg(long)]
     pub until_steady: bool,
-    /// Run even with a time step above the critical one.
-    #[arg(long)]
-    pub force: bool,
-    /// Print the full resolved configuration as TOML and exit.
-    #[arg(long)]
-    pub print_config: bool,
-    /// Hide the progress bar.
-    #[arg(long)]
-    pub quiet: bool,
+    /// Flags every scene has.
+    #[command(flatten)]
+    pub run: RunArgs,
 }
 
 impl Args {
@@ -128,10 +97,10 @@ impl Args {
             df: self.df,
             kf: self.kf,
             aggregate: self.aggregate.clone(),
-            samples: self.samples,
-            vtk_every: self.vtk_every,
-            checkpoint_every: self.checkpoint_every,
-            plot: self.plot,
+            samples: self.run.samples,
+            vtk_every: self.run.vtk_every,
+            checkpoint_every: self.run.checkpoint_every,
+            plot: self.run.plot,
             until_steady: self.until_steady,
         }
     }
@@ -172,7 +141,7 @@ fn note_file_extras(args: &Args, x: &FileExtras) {
             x.other_scenes.join(", ")
         );
     }
-    if let (Some(k), None) = (x.ensemble, &args.seeds) {
+    if let (Some(k), None) = (x.ensemble, &args.run.seeds) {
         eprintln!(
             "restructure: {}: restructuring.ensemble = {k} aggregates; this is one run (an ensemble: --seeds 1-{k})",
             path.display()
@@ -194,23 +163,17 @@ fn resolve_with_seed(args: &Args, base: &Config, seed: Option<u64>) -> Result<Co
 
 /// Run `soot restructure`.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let common = Common {
-        force: args.force,
-        max_steps: args.max_steps,
-        quiet: args.quiet,
-        jobs: args.jobs,
-        out: args.out.as_deref(),
-    };
+    let common = args.run.common();
     let opts = common.options("restructure")?;
     if let Some(dir) = &args.resume {
-        return scene::resume::<Restructure>(dir, args.print_config, &common, &opts);
+        return scene::resume::<Restructure>(dir, args.run.print_config, &common, &opts);
     }
     let (base, extras) = read_config(&args)?;
     note_file_extras(&args, &extras);
-    if let Some(spec) = &args.seeds {
+    if let Some(spec) = &args.run.seeds {
         let seeds = ensemble::parse_seeds(spec).map_err(CliError::usage)?;
         let members = scene::members(&seeds, |s| resolve_with_seed(&args, &base, Some(s)))?;
-        if args.print_config {
+        if args.run.print_config {
             print!("{}", members[0].1.to_toml());
             return Ok(());
         }
@@ -218,7 +181,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         return Ok(());
     }
     let cfg = resolve_with_seed(&args, &base, args.seed)?;
-    if args.print_config {
+    if args.run.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
     }

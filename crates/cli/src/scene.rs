@@ -10,6 +10,61 @@ use scenes::{Recipe, RunOptions, RunReport, Stop};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// Flags every scene subcommand has, after its own.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Run an ensemble, one member per seed (e.g. 1-8 or 1,3,10-12), each in
+    /// DIR/seed-S, with ensemble.csv and ensemble.json over them.
+    #[arg(long, value_name = "LIST", conflicts_with_all = ["seed", "resume"])]
+    pub seeds: Option<String>,
+    /// Members run at once in an ensemble (default: the number of cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Output directory (default: a new folder under runs/).
+    #[arg(long, value_name = "DIR", conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Time-series intervals over the run (rows = samples + 1).
+    #[arg(long, value_name = "K", conflicts_with = "resume")]
+    pub samples: Option<u64>,
+    /// Write a VTK snapshot every K steps in vtk/, listed in SCENE.pvd for
+    /// ParaView (the spheres, and each wall as a part of its own).
+    #[arg(long, value_name = "K", conflicts_with = "resume")]
+    pub vtk_every: Option<u64>,
+    /// Draw plot.png: restructure, coordination number and convexity against
+    /// time; deposit, heights, kinetic energy, substrate contacts and
+    /// morphology; indent, the force curve (Figure 6a).
+    #[arg(long, conflicts_with = "resume")]
+    pub plot: bool,
+    /// Write checkpoint.bin every K steps.
+    #[arg(long, value_name = "K", conflicts_with = "resume")]
+    pub checkpoint_every: Option<u64>,
+    /// Stop after K steps in this invocation, writing a checkpoint (continue with --resume).
+    #[arg(long, value_name = "K")]
+    pub max_steps: Option<u64>,
+    /// Run even with a time step above the critical one.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the full resolved configuration as TOML and exit.
+    #[arg(long)]
+    pub print_config: bool,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl RunArgs {
+    /// The flags as the scene functions take them.
+    pub fn common(&self) -> Common<'_> {
+        Common {
+            force: self.force,
+            max_steps: self.max_steps,
+            quiet: self.quiet,
+            jobs: self.jobs,
+            out: self.out.as_deref(),
+        }
+    }
+}
+
 /// Flags every scene subcommand has, as plain values.
 pub struct Common<'a> {
     /// `--force`.
@@ -80,7 +135,7 @@ pub fn run_one<R: Recipe>(
     common.note_jobs();
     // Everything that can be checked without the aggregate is checked before a folder is made.
     let (out, created) = common.out_dir(&R::dir_stem(&cfg, None))?;
-    let result = scenes::runner::start::<R>(cfg, &out, opts);
+    let result = R::launch(cfg, &out, opts);
     if result.is_err() && created {
         // Do not leave an empty default folder behind after a refused start.
         let _ = std::fs::remove_dir(&out);
@@ -124,13 +179,13 @@ pub fn resume<R: Recipe>(
         let report = ensemble::resume::<R>(dir, common.jobs()?, opts)?;
         return print_ensemble::<R>(&report);
     }
-    let ck: Checkpoint<R> = scenes::runner::load_checkpoint::<R>(dir)?;
     if print_config {
+        let ck: Checkpoint<R> = scenes::runner::load_checkpoint::<R>(dir)?;
         print!("{}", ck.config_toml);
         return Ok(());
     }
     common.note_jobs();
-    let report = scenes::runner::resume::<R>(ck, dir, opts)?;
+    let report = R::relaunch(dir, opts)?;
     print_run::<R>(&report)
 }
 
@@ -260,4 +315,30 @@ pub fn members<C: SceneConfig>(
     cfg_for: impl Fn(u64) -> Result<C, CliError>,
 ) -> Result<Vec<(u64, C)>, CliError> {
     seeds.iter().map(|&s| cfg_for(s).map(|c| (s, c))).collect()
+}
+
+/// A scene's configuration parser (`parse_toml`).
+pub type Parse<C> = fn(&str, &Path) -> Result<(C, scenes::config::FileExtras), String>;
+
+/// The configuration file `path`, if any, parsed by `parse` over the
+/// defaults; says which of its items belong to other scenes.
+pub fn read_config<C: Default>(
+    path: Option<&Path>,
+    scene: &str,
+    parse: Parse<C>,
+) -> Result<C, CliError> {
+    let Some(path) = path else {
+        return Ok(C::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+    let (cfg, extras) = parse(&text, path).map_err(CliError::usage)?;
+    if !extras.other_scenes.is_empty() {
+        eprintln!(
+            "{scene}: {}: not used by this scene (other scenes' parameters): {}",
+            path.display(),
+            extras.other_scenes.join(", ")
+        );
+    }
+    Ok(cfg)
 }

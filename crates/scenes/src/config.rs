@@ -330,6 +330,126 @@ impl OutputCfg {
     }
 }
 
+/// Apply the generator and file overrides to `[aggregate]`: a generator
+/// parameter selects a generated aggregate, a file a read one.
+pub fn apply_aggregate(
+    a: &mut AggregateSource,
+    n: Option<usize>,
+    df: Option<f64>,
+    kf: Option<f64>,
+    file: Option<&PathBuf>,
+) {
+    if let Some(v) = n {
+        a.n = v;
+        a.file = None;
+    }
+    if let Some(v) = df {
+        a.df = v;
+        a.file = None;
+    }
+    if let Some(v) = kf {
+        a.kf = v;
+        a.file = None;
+    }
+    if let Some(v) = file {
+        a.file = Some(v.clone());
+    }
+}
+
+/// Apply the output overrides to `[output]`.
+pub fn apply_output(
+    out: &mut OutputCfg,
+    samples: Option<u64>,
+    vtk_every: Option<u64>,
+    checkpoint_every: Option<u64>,
+    plot: bool,
+) {
+    if let Some(v) = samples {
+        out.samples = v;
+    }
+    if let Some(v) = vtk_every {
+        out.vtk_every = v;
+    }
+    if let Some(v) = checkpoint_every {
+        out.checkpoint_every = v;
+    }
+    if plot {
+        out.plot = true;
+    }
+}
+
+/// A scene's time step: a number of seconds, or `"auto"`: the paper's
+/// step where the scene's stability estimate admits it, otherwise the
+/// estimate rounded down to two significant digits (chosen once the
+/// aggregate and its necks are known; the run's `config.toml` records the
+/// number).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeStep {
+    /// Chosen from the critical time step, at most `paper` s.
+    Auto {
+        /// The paper's step, s.
+        paper: f64,
+    },
+    /// This many seconds.
+    Fixed(f64),
+}
+
+impl TimeStep {
+    /// The step, s (for `Auto`, the paper's, until [`TimeStep::settle`]).
+    pub fn seconds(self) -> f64 {
+        match self {
+            Self::Auto { paper } => paper,
+            Self::Fixed(dt) => dt,
+        }
+    }
+
+    /// Fix an `Auto` step from the critical time step `critical`, s.
+    pub fn settle(&mut self, critical: f64) {
+        if let Self::Auto { paper } = *self {
+            let safe = crate::runner::floor2(critical);
+            *self = Self::Fixed(if safe.is_finite() && safe > 0.0 {
+                paper.min(safe)
+            } else {
+                paper
+            });
+        }
+    }
+}
+
+impl Serialize for TimeStep {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Auto { .. } => s.serialize_str("auto"),
+            Self::Fixed(dt) => s.serialize_f64(*dt),
+        }
+    }
+}
+
+/// A time step read from TOML, whose `auto` needs the scene's paper step.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum TimeStepText {
+    Seconds(f64),
+    Word(Word),
+}
+
+/// The one word a time step may be.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum Word {
+    Auto,
+}
+
+impl TimeStepText {
+    /// The step, `auto` standing for `paper` s.
+    pub(crate) fn step(self, paper: f64) -> TimeStep {
+        match self {
+            Self::Seconds(v) => TimeStep::Fixed(v),
+            Self::Word(Word::Auto) => TimeStep::Auto { paper },
+        }
+    }
+}
+
 /// Checks of a scene's time step and duration (`section.dt`, `section.duration`).
 pub fn check_time(section: &str, dt: f64, duration: f64) -> Result<(), String> {
     positive(&format!("{section}.dt"), dt)?;

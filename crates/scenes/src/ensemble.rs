@@ -15,7 +15,7 @@
 use crate::files::write_atomic;
 use crate::output::plot::{panels_png, PLOT_H, PLOT_W};
 use crate::output::Morph;
-use crate::runner::{self, Checkpoint, Recipe, RunOptions, SceneConfig};
+use crate::runner::{self, Recipe, RunOptions, SceneConfig};
 use crate::SceneError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -295,7 +295,7 @@ pub fn resume<R: Recipe>(
         let task = if summary.as_ref().is_some_and(|s| s.stop.complete) {
             done += cfg.total_steps();
             Task::Done
-        } else if dir.join(runner::checkpoint::FILE).is_file() {
+        } else if R::resumable(&dir) {
             // Progress starts from the steps the last summary reported.
             done += summary.map_or(0, |s| s.steps);
             Task::Resume
@@ -369,9 +369,8 @@ fn execute<R: Recipe>(
                     return (seed, None);
                 }
                 let r = match task {
-                    Task::Start(cfg) => runner::start::<R>(*cfg, &dir, &member_opts),
-                    Task::Resume => runner::load_checkpoint::<R>(&dir)
-                        .and_then(|ck: Checkpoint<R>| runner::resume::<R>(ck, &dir, &member_opts)),
+                    Task::Start(cfg) => R::launch(*cfg, &dir, &member_opts),
+                    Task::Resume => R::relaunch(&dir, &member_opts),
                     Task::Done => return (seed, Some(Ok(()))),
                 };
                 let k = finished.fetch_add(1, Ordering::Relaxed) + 1;

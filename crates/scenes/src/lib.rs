@@ -7,17 +7,23 @@
 //! parse their arguments into a scene's configuration and call these
 //! functions: nothing here prints.
 //!
-//! Scenes: [`restructure`] (capillary compaction, paper section 3.2).
+//! Scenes: [`restructure`] (capillary compaction, paper section 3.2),
+//! [`deposit`] (an aggregate landing on a substrate, section 3.1.1) and
+//! [`indent`] (an AFM tip indenting it, section 3.1.2); their walls are in
+//! [`surfaces`].
 #![warn(missing_docs)]
 
 pub mod aggregate;
 pub mod config;
+pub mod deposit;
 pub mod ensemble;
 pub mod error;
 pub mod files;
+pub mod indent;
 pub mod output;
 pub mod restructure;
 pub mod runner;
+pub mod surfaces;
 
 pub use error::{Result, SceneError};
 pub use runner::{Monitor, PauseFlag, Recipe, RunOptions, RunReport, Stop};

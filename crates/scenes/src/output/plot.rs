@@ -92,7 +92,8 @@ fn ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
             hi = hi.max(y + w);
         }
     };
-    for c in &p.curves {
+    // Faint curves (a raw signal) are drawn within the others' range.
+    for c in p.curves.iter().filter(|c| !c.faint) {
         for (k, &y) in c.y.iter().enumerate() {
             let w = c.band.as_ref().map_or(0.0, |b| b[k]);
             take(p.x.get(k).copied().unwrap_or(0.0), y, w);
@@ -199,9 +200,10 @@ pub fn panels_png(
                 } else {
                     color.stroke_width(2)
                 };
+                let clip = |y: f64| if c.faint { y.clamp(lo, hi) } else { y };
                 let s = chart
                     .draw_series(LineSeries::new(
-                        x.iter().copied().zip(c.y.iter().copied()),
+                        x.iter().copied().zip(c.y.iter().map(|&y| clip(y))),
                         style,
                     ))
                     .map_err(|e| e.to_string())?;

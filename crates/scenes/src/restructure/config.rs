@@ -245,35 +245,14 @@ impl Config {
         if let Some(v) = o.psi {
             self.capillary.psi = v;
         }
-        let a = &mut self.aggregate;
-        if let Some(v) = o.n {
-            a.n = v;
-            a.file = None;
-        }
-        if let Some(v) = o.df {
-            a.df = v;
-            a.file = None;
-        }
-        if let Some(v) = o.kf {
-            a.kf = v;
-            a.file = None;
-        }
-        if let Some(v) = &o.aggregate {
-            a.file = Some(v.clone());
-        }
-        let out = &mut self.output;
-        if let Some(v) = o.samples {
-            out.samples = v;
-        }
-        if let Some(v) = o.vtk_every {
-            out.vtk_every = v;
-        }
-        if let Some(v) = o.checkpoint_every {
-            out.checkpoint_every = v;
-        }
-        if o.plot {
-            out.plot = true;
-        }
+        crate::config::apply_aggregate(&mut self.aggregate, o.n, o.df, o.kf, o.aggregate.as_ref());
+        crate::config::apply_output(
+            &mut self.output,
+            o.samples,
+            o.vtk_every,
+            o.checkpoint_every,
+            o.plot,
+        );
         if o.until_steady {
             self.steady.enabled = true;
         }

@@ -290,7 +290,12 @@ impl Recipe for Restructure {
         })
     }
 
-    fn rebuild(cfg: &Config, p: &Particles, bonds: BondList) -> Result<Scene, SceneError> {
+    fn rebuild(
+        cfg: &Config,
+        p: &Particles,
+        bonds: BondList,
+        _state: &(),
+    ) -> Result<Scene, SceneError> {
         build_scene(cfg, bonds, p)
     }
 

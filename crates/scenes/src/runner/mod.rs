@@ -17,7 +17,8 @@ mod sim;
 
 pub use checkpoint::{Checkpoint, Progress, Source};
 #[cfg(test)]
-pub(crate) use sim::{check_dt, floor2};
+pub(crate) use sim::check_dt;
+pub(crate) use sim::floor2;
 pub use sim::{max_overlap, touching_pairs};
 
 use crate::config::{AnalysisCfg, GuardCfg, OutputCfg};
@@ -37,6 +38,9 @@ pub trait SceneConfig:
 {
     /// Time step, s.
     fn dt(&self) -> f64;
+    /// Choose a time step left to the scene (`"auto"`) from the critical
+    /// one, `critical` s, once the scene is built.
+    fn settle_dt(&mut self, _critical: f64) {}
     /// Steps of the whole run.
     fn total_steps(&self) -> u64;
     /// Steps per outer step of a multiple-time-step integrator: samples,
@@ -141,7 +145,12 @@ pub trait Recipe: Sized + Send + Sync + 'static {
     /// The models and walls again, for a run resumed with `bonds` (the
     /// runner then restores the pair state, and [`Recipe::restore`] the
     /// scene's own).
-    fn rebuild(cfg: &Self::Config, p: &Particles, bonds: BondList) -> Result<Scene, SceneError>;
+    fn rebuild(
+        cfg: &Self::Config,
+        p: &Particles,
+        bonds: BondList,
+        state: &Self::State,
+    ) -> Result<Scene, SceneError>;
 
     /// Put what the scene keeps inside `scene` (its walls' state) back from
     /// a checkpoint's `state`; an error says what is damaged.
@@ -172,6 +181,10 @@ pub trait Recipe: Sized + Send + Sync + 'static {
 
     /// The time-series row of the current state, with its morphology.
     fn row(v: &View<'_, Self>, morph: Morph) -> Self::Row;
+
+    /// At the start of a new run, once the forces of the initial state are
+    /// known (before the first row is recorded).
+    fn started(_cfg: &Self::Config, _state: &mut Self::State, _p: &Particles, _scene: &Scene) {}
 
     /// After every step: cheap observers (a force filtered at every step).
     #[inline(always)]
@@ -233,6 +246,23 @@ pub trait Recipe: Sized + Send + Sync + 'static {
             ("convexity_2d", false),
             ("radius_of_gyration", true),
         ]
+    }
+
+    /// Start a run of `cfg` in `dir` (a scene that first runs another one,
+    /// as indentation may deposit first, does so here).
+    fn launch(cfg: Self::Config, dir: &Path, opts: &RunOptions) -> Result<RunReport, SceneError> {
+        start::<Self>(cfg, dir, opts)
+    }
+
+    /// Whether the run in `dir` can continue (it holds a checkpoint).
+    fn resumable(dir: &Path) -> bool {
+        dir.join(checkpoint::FILE).is_file()
+    }
+
+    /// Continue the run in `dir`.
+    fn relaunch(dir: &Path, opts: &RunOptions) -> Result<RunReport, SceneError> {
+        let ck = load_checkpoint::<Self>(dir)?;
+        resume::<Self>(ck, dir, opts)
     }
 
     /// Why the members of an ensemble would all be the same run, if they would.
@@ -389,6 +419,8 @@ pub struct RunReport {
     pub written: Vec<String>,
     /// After a guard stop: the step and time of the last good state.
     pub last_good: Option<(u64, f64)>,
+    /// The run's `summary.json`.
+    pub summary: serde_json::Value,
 }
 
 impl RunReport {

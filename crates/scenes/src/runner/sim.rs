@@ -416,7 +416,7 @@ impl<R: Recipe> Sim<R> {
         steps_now: u64,
         wall_now: f64,
         wall_total: f64,
-    ) -> Result<Morph, SceneError> {
+    ) -> Result<(Morph, serde_json::Value), SceneError> {
         let step = self.scene.state.step;
         let guard = matches!(stop, Stop::Guard(_));
         let final_morph = if guard {
@@ -500,7 +500,7 @@ impl<R: Recipe> Sim<R> {
             .map_err(|e| SceneError::runtime(e.to_string()))?
             + "\n";
         self.write("summary.json", text.as_bytes())?;
-        Ok(final_morph)
+        Ok((final_morph, summary))
     }
 }
 
@@ -513,7 +513,7 @@ fn say(opts: &RunOptions, text: &str) {
 
 /// See [`super::start`].
 pub(super) fn start<R: Recipe>(
-    cfg: R::Config,
+    mut cfg: R::Config,
     out: &Path,
     opts: &RunOptions,
 ) -> Result<RunReport, SceneError> {
@@ -528,6 +528,7 @@ pub(super) fn start<R: Recipe>(
     } = R::setup(&cfg)?;
     let integ = R::integrator(&cfg)?;
     let dt_crit = scene.critical_dt(&p, integ.as_ref());
+    cfg.settle_dt(dt_crit);
     say(
         opts,
         &format!(
@@ -612,6 +613,7 @@ pub(super) fn start<R: Recipe>(
     let csv = analysis::io::write_csv(&sim.p.pos, &sim.p.radius);
     sim.write("initial.csv", csv.as_bytes())?;
     sim.scene.ensure_forces(&mut sim.p);
+    R::started(&sim.cfg, &mut sim.state, &sim.p, &sim.scene);
     let row = R::row(&sim.view(), initial);
     sim.prog.rows.push(row);
     while sim.prog.next_sample <= sim.cfg.output().samples
@@ -685,7 +687,7 @@ pub(super) fn resume<R: Recipe>(
     // The bounds a file's aggregate must meet (a forged or damaged state
     // with a stray coordinate would otherwise run, or stall the analysis).
     analysis::io::check_spread(&p.pos, &p.radius).map_err(|(_, e)| damaged(e.to_string()))?;
-    let mut scene = R::rebuild(&cfg, &p, ck.scene.bonds.clone())?;
+    let mut scene = R::rebuild(&cfg, &p, ck.scene.bonds.clone(), &ck.state)?;
     scene
         .restore(ck.scene, &p)
         .map_err(|e| damaged(e.to_string()))?;
@@ -749,7 +751,7 @@ fn drive<R: Recipe>(mut sim: Sim<R>, opts: &RunOptions) -> Result<RunReport, Sce
     }
     let wall_now = wall0.elapsed().as_secs_f64();
     let wall_total = sim.prog.wall_seconds + wall_now;
-    let fin = sim.finish(&stop, steps_now, wall_now, wall_total)?;
+    let (fin, summary) = sim.finish(&stop, steps_now, wall_now, wall_total)?;
     let step = sim.scene.state.step;
     let report = RunReport {
         dir: sim.out.clone(),
@@ -764,6 +766,7 @@ fn drive<R: Recipe>(mut sim: Sim<R>, opts: &RunOptions) -> Result<RunReport, Sce
         written: sim.written.clone(),
         last_good: matches!(stop, Stop::Guard(_))
             .then_some((sim.last_good_step, sim.last_good_time)),
+        summary,
     };
     if let Stop::Guard(msg) = &stop {
         return Err(SceneError::runtime(format!(
