@@ -209,6 +209,12 @@ pub enum ReadErrorKind {
     /// The file could not be opened or is not UTF-8.
     #[error("cannot read: {0}")]
     Io(String),
+    /// The file is larger than [`MAX_FILE_BYTES`].
+    #[error("larger than {limit} bytes, more than an aggregate file holds")]
+    TooLarge {
+        /// The limit in bytes.
+        limit: u64,
+    },
     /// No data lines.
     #[error("no spheres in file")]
     Empty,
@@ -254,6 +260,19 @@ pub enum ReadErrorKind {
         /// Its line in the file.
         other_line: usize,
     },
+    /// A value is out of range once in metres: infinite, or for a radius below
+    /// the smallest normal double (a wrong unit or primary radius, most often).
+    #[error("{value:e} {unit} is {metres:e} m, {why}: is the unit right?")]
+    OutOfRange {
+        /// The value as read.
+        value: f64,
+        /// Its unit.
+        unit: String,
+        /// The value in metres.
+        metres: f64,
+        /// What is wrong with it.
+        why: &'static str,
+    },
     /// Column order or unit could not be detected.
     #[error("{0}")]
     Ambiguous(String),
@@ -282,11 +301,29 @@ pub struct ReadError {
 /// the primary radius (e.g. the authors' `r x y z` aggregates), or legacy VTK polydata as
 /// written by [`write_vtk`]. Lines starting with `#` (outside VTK) and blank lines are
 /// skipped. See [`Columns::Auto`] and [`Scale::Auto`] for the detection rules; the result
-/// says what was detected.
+/// says what was detected. A file over [`MAX_FILE_BYTES`] is refused unread, and every
+/// length must stay a finite double in metres (a radius a normal one).
 pub fn read_aggregate(path: &Path, opts: &ReadOptions) -> Result<ReadAggregate, ReadError> {
+    use std::io::Read;
     let name = path.display().to_string();
-    let bytes =
-        std::fs::read(path).map_err(|e| err(&name, 0, 0, ReadErrorKind::Io(e.to_string())))?;
+    let io = |e: std::io::Error| err(&name, 0, 0, ReadErrorKind::Io(e.to_string()));
+    let too_large = || {
+        let limit = MAX_FILE_BYTES;
+        err(&name, 0, 0, ReadErrorKind::TooLarge { limit })
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    // A regular file's size is known; a device or a pipe (/dev/zero) is
+    // read up to the limit and no further.
+    if file.metadata().map_err(io)?.len() > MAX_FILE_BYTES {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::new();
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(too_large());
+    }
     let text = String::from_utf8(bytes).map_err(|e| {
         let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = upto.iter().filter(|&&b| b == b'\n').count() + 1;
@@ -294,6 +331,11 @@ pub fn read_aggregate(path: &Path, opts: &ReadOptions) -> Result<ReadAggregate, 
     })?;
     parse_aggregate(&text, &name, opts)
 }
+
+/// The largest file [`read_aggregate`] reads: 1 GiB, ten million spheres
+/// at a hundred bytes a line, far more than the pair counts of the analysis
+/// can take (they grow as N^2).
+pub const MAX_FILE_BYTES: u64 = 1 << 30;
 
 fn err(file: &str, line: usize, column: usize, kind: ReadErrorKind) -> ReadError {
     ReadError {
@@ -471,11 +513,8 @@ pub fn parse_aggregate(
     let radii: Vec<f64> = values.iter().map(|v| v[m[3]]).collect();
     let (scale, factor, scale_detected) = resolve_scale(&radii, opts)
         .map_err(|msg| err(name, rows[0].0, m[3] + 1, ReadErrorKind::Ambiguous(msg)))?;
-    let positions: Vec<Vector3<f64>> = values
-        .iter()
-        .map(|v| Vector3::new(v[m[0]], v[m[1]], v[m[2]]).map(|x| in_metres(x, scale, factor)))
-        .collect();
-    let radii: Vec<f64> = radii.iter().map(|&r| in_metres(r, scale, factor)).collect();
+    let (positions, radii) = to_metres(values.iter().map(|v| m.map(|c| v[c])), scale, factor)
+        .map_err(|(k, c, kind)| err(name, rows[k].0, m[c] + 1, kind))?;
     check_spread(&positions, &radii).map_err(|(k, kind)| err(name, rows[k].0, 0, kind))?;
     check_coincident(&positions, |k| rows[k].0)
         .map_err(|(k, kind)| err(name, rows[k].0, 0, kind))?;
@@ -546,11 +585,14 @@ fn check_coincident(
 
 /// The sphere farthest from the median centre, with its spread, if beyond
 /// [`MAX_SPREAD`] largest radii (also for states read from elsewhere, such
-/// as a checkpoint).
+/// as a checkpoint). No spheres: nothing is spread.
 pub fn check_spread(
     positions: &[Vector3<f64>],
     radii: &[f64],
 ) -> Result<(), (usize, ReadErrorKind)> {
+    if positions.is_empty() {
+        return Ok(());
+    }
     let median = |c: usize| {
         let mut v: Vec<f64> = positions.iter().map(|x| x[c]).collect();
         v.sort_unstable_by(f64::total_cmp);
@@ -566,7 +608,15 @@ pub fn check_spread(
         // difference beyond f64's range overflows.
         let d = (x - centre) / r_max;
         let m = d.amax();
-        let s = if m > 0.0 { m * (d / m).norm() } else { m };
+        let s = if !d.iter().all(|c| c.is_finite()) {
+            // A non-finite coordinate (not from the reader, which
+            // refuses them) is beyond any extent; amax would skip a NaN.
+            f64::INFINITY
+        } else if m > 0.0 {
+            m * (d / m).norm()
+        } else {
+            m
+        };
         // Negated, so that an overflow to inf or NaN counts as beyond.
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(s <= spread) {
@@ -616,6 +666,48 @@ fn in_metres(x: f64, scale: Scale, factor: f64) -> f64 {
     }
 }
 
+/// Spheres `[x, y, z, r]` read in `scale` (with its `factor`) as centres and
+/// radii in metres, or the first value that is out of range there: its
+/// sphere, its place in `[x, y, z, r]` and why. Every length must stay
+/// finite, and a radius a normal double, which the geometry can divide by.
+#[allow(clippy::type_complexity)]
+fn to_metres(
+    spheres: impl Iterator<Item = [f64; 4]>,
+    scale: Scale,
+    factor: f64,
+) -> Result<(Vec<Vector3<f64>>, Vec<f64>), (usize, usize, ReadErrorKind)> {
+    let (mut positions, mut radii) = (Vec::new(), Vec::new());
+    for (k, v) in spheres.enumerate() {
+        let w = v.map(|x| in_metres(x, scale, factor));
+        let why = (0..4).find_map(|c| {
+            if !w[c].is_finite() {
+                Some((c, "beyond the largest double"))
+            } else if c == 3 && w[c] < f64::MIN_POSITIVE {
+                Some((c, "below the smallest normal double for a radius"))
+            } else {
+                None
+            }
+        });
+        if let Some((c, why)) = why {
+            let unit = match scale {
+                Scale::Nanometres => "nm".to_string(),
+                Scale::Radius => format!("primary radii of {factor:e} m"),
+                _ => "m".to_string(),
+            };
+            let kind = ReadErrorKind::OutOfRange {
+                value: v[c],
+                unit,
+                metres: w[c],
+                why,
+            };
+            return Err((k, c, kind));
+        }
+        positions.push(Vector3::new(w[0], w[1], w[2]));
+        radii.push(w[3]);
+    }
+    Ok((positions, radii))
+}
+
 fn resolve_scale(radii: &[f64], opts: &ReadOptions) -> Result<(Scale, f64, bool), String> {
     match opts.scale {
         Scale::Metres => Ok((Scale::Metres, 1.0, false)),
@@ -649,9 +741,14 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         .skip_while(|(_, l)| l.trim().is_empty());
     lines.next(); // "# vtk DataFile Version x"
     lines.next(); // title
-    let mut toks: Vec<(usize, &str)> = Vec::new();
+                  // (line, cell on the line, token), both 1-based.
+    let mut toks: Vec<(usize, usize, &str)> = Vec::new();
     for (k, l) in lines {
-        toks.extend(l.split_whitespace().map(|t| (k + 1, t)));
+        toks.extend(
+            l.split_whitespace()
+                .enumerate()
+                .map(|(c, t)| (k + 1, c + 1, t)),
+        );
     }
     let last_line = text.lines().count().max(1);
     let end = |what: &str| {
@@ -665,10 +762,10 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
     let find = |key: &str, from: usize| {
         toks[from..]
             .iter()
-            .position(|t| t.1.eq_ignore_ascii_case(key))
+            .position(|t| t.2.eq_ignore_ascii_case(key))
             .map(|p| p + from)
     };
-    if let Some(&(line, t)) = toks.first() {
+    if let Some(&(line, _, t)) = toks.first() {
         if !t.eq_ignore_ascii_case("ASCII") {
             return Err(err(
                 name,
@@ -679,7 +776,7 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         }
     }
     if let Some(i) = find("DATASET", 0) {
-        if let Some(&(line, t)) = toks.get(i + 1) {
+        if let Some(&(line, _, t)) = toks.get(i + 1) {
             if !t.eq_ignore_ascii_case("POLYDATA") && !t.eq_ignore_ascii_case("UNSTRUCTURED_GRID") {
                 return Err(err(
                     name,
@@ -691,21 +788,32 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
         }
     }
     let pi = find("POINTS", 0).ok_or_else(|| end("no POINTS section"))?;
-    let &(pline, ncell) = toks.get(pi + 1).ok_or_else(|| end("POINTS count"))?;
+    let &(pline, _, ncell) = toks.get(pi + 1).ok_or_else(|| end("POINTS count"))?;
     let n: usize = ncell
         .parse()
         .map_err(|_| err(name, pline, 2, ReadErrorKind::NotANumber(ncell.into())))?;
     if n == 0 {
         return Err(err(name, pline, 2, ReadErrorKind::Empty));
     }
-    let mut coords = Vec::with_capacity(3 * n);
-    let mut point_line = Vec::with_capacity(n);
     let mut k = pi + 3;
-    let on_line = |line: usize, k: usize| -> usize {
-        toks[..k].iter().rev().take_while(|t| t.0 == line).count() + 1
-    };
+    // A count the rest of the file cannot hold is refused before anything
+    // is allocated for it.
+    let after = toks.len().saturating_sub(k);
+    if n.checked_mul(3).is_none_or(|v| v > after) {
+        return Err(err(
+            name,
+            pline,
+            2,
+            ReadErrorKind::Format(format!(
+                "POINTS count {n} needs 3 values a point, but only {after} values follow"
+            )),
+        ));
+    }
+    let mut coords = Vec::with_capacity(3 * n);
+    // The line and cell of each coordinate.
+    let mut coord_at = Vec::with_capacity(3 * n);
     for _ in 0..3 * n {
-        let &(line, t) = toks.get(k).ok_or_else(|| end("POINTS values"))?;
+        let &(line, col, t) = toks.get(k).ok_or_else(|| end("POINTS values"))?;
         if t.parse::<f64>().is_err()
             && t.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
             && !t.eq_ignore_ascii_case("nan")
@@ -714,16 +822,14 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
             return Err(err(
                 name,
                 line,
-                on_line(line, k),
+                col,
                 ReadErrorKind::MissingColumn {
                     found: coords.len() % 3,
                 },
             ));
         }
-        if coords.len() % 3 == 0 {
-            point_line.push(line);
-        }
-        coords.push(number(name, line, on_line(line, k), t)?);
+        coords.push(number(name, line, col, t)?);
+        coord_at.push((line, col));
         k += 1;
     }
     // The radius array: SCALARS <name containing "radius"> type [ncomp], LOOKUP_TABLE name.
@@ -731,7 +837,7 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
     let mut s = k;
     while let Some(i) = find("SCALARS", s) {
         if toks.get(i + 1).is_some_and(|t| {
-            t.1.to_ascii_lowercase().contains("radius") || t.1.eq_ignore_ascii_case("r")
+            t.2.to_ascii_lowercase().contains("radius") || t.2.eq_ignore_ascii_case("r")
         }) {
             ri = Some(i);
             break;
@@ -740,20 +846,19 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
     }
     let ri = ri.ok_or_else(|| end("no SCALARS radius array in POINT_DATA"))?;
     let mut k = ri + 3;
-    if toks.get(k).is_some_and(|t| t.1.parse::<usize>().is_ok()) {
+    if toks.get(k).is_some_and(|t| t.2.parse::<usize>().is_ok()) {
         k += 1; // component count
     }
     if toks
         .get(k)
-        .is_some_and(|t| t.1.eq_ignore_ascii_case("LOOKUP_TABLE"))
+        .is_some_and(|t| t.2.eq_ignore_ascii_case("LOOKUP_TABLE"))
     {
         k += 2;
     }
     let mut radii = Vec::with_capacity(n);
     let mut where_ = Vec::with_capacity(n);
     for _ in 0..n {
-        let &(line, t) = toks.get(k).ok_or_else(|| end("radius values"))?;
-        let col = on_line(line, k);
+        let &(line, col, t) = toks.get(k).ok_or_else(|| end("radius values"))?;
         let r = number(name, line, col, t)?;
         if r <= 0.0 {
             return Err(err(name, line, col, ReadErrorKind::NonPositiveRadius(r)));
@@ -764,17 +869,22 @@ fn parse_vtk(text: &str, name: &str, opts: &ReadOptions) -> Result<ReadAggregate
     }
     let (scale, factor, scale_detected) = resolve_scale(&radii, opts)
         .map_err(|m| err(name, where_[0].0, where_[0].1, ReadErrorKind::Ambiguous(m)))?;
-    let positions: Vec<Vector3<f64>> = coords
+    let spheres = coords
         .chunks(3)
-        .map(|c| Vector3::new(c[0], c[1], c[2]).map(|x| in_metres(x, scale, factor)))
-        .collect();
-    let radii: Vec<f64> = radii
-        .into_iter()
-        .map(|r| in_metres(r, scale, factor))
-        .collect();
-    check_spread(&positions, &radii).map_err(|(k, kind)| err(name, point_line[k], 0, kind))?;
-    check_coincident(&positions, |k| point_line[k])
-        .map_err(|(k, kind)| err(name, point_line[k], 0, kind))?;
+        .zip(&radii)
+        .map(|(c, &r)| [c[0], c[1], c[2], r]);
+    let (positions, radii) = to_metres(spheres, scale, factor).map_err(|(k, c, kind)| {
+        let (line, col) = if c < 3 {
+            coord_at[3 * k + c]
+        } else {
+            where_[k]
+        };
+        err(name, line, col, kind)
+    })?;
+    let point_line = |k: usize| coord_at[3 * k].0;
+    check_spread(&positions, &radii).map_err(|(k, kind)| err(name, point_line(k), 0, kind))?;
+    check_coincident(&positions, point_line)
+        .map_err(|(k, kind)| err(name, point_line(k), 0, kind))?;
     Ok(ReadAggregate {
         positions,
         radii,
