@@ -139,8 +139,14 @@ pub fn hull_area_discs(centres: &[Vector2<f64>], radii: &[f64]) -> Estimate {
             error: 0.0,
         };
     }
-    // Discs that cannot reach beyond (hull of centres) + r_min are skipped.
+    // Discs that cannot reach beyond (hull of centres) + r_min are skipped,
+    // but never those centred on a vertex of that hull: their circles are
+    // what puts (hull of centres) + r_min inside the sampled hull (skipping
+    // a smallest disc there missed its corner: two unequal discs came out
+    // as the larger one alone, a 2D convexity of 1).
     let hv: Vec<Vector2<f64>> = h.iter().map(|&i| c[i]).collect();
+    let mut on_hull = vec![false; n];
+    h.iter().for_each(|&i| on_hull[i] = true);
     let inside_depth = |q: Vector2<f64>| -> f64 {
         if hv.len() < 3 {
             return 0.0;
@@ -157,7 +163,7 @@ pub fn hull_area_discs(centres: &[Vector2<f64>], radii: &[f64]) -> Estimate {
     const K: usize = 1024;
     let mut pts = Vec::new();
     for i in 0..n {
-        if inside_depth(c[i]) + rlo >= r[i] {
+        if !on_hull[i] && inside_depth(c[i]) + rlo >= r[i] {
             continue;
         }
         for k in 0..K {

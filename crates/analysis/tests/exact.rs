@@ -36,6 +36,41 @@ fn one_sphere_has_no_neighbours_and_unit_convexities() {
     assert_eq!(radius_of_gyration(&p, &r), 0.0);
 }
 
+/// The hull of two unequal discs, closed form: arcs of pi + 2 a and pi - 2 a
+/// (sin a = (r1 - r2) / d) joined by two tangents of length d cos a, each
+/// closing a trapezoid of area (r1 + r2) d cos a / 2 with the centres. The
+/// smaller disc, on the hull of the centres, was skipped by the sampling, so
+/// the area came out as the larger disc's alone (2D convexity 1).
+#[test]
+fn hull_of_two_unequal_discs_matches_the_closed_form() {
+    use nalgebra::Vector2;
+    for (r2, d) in [(0.5, 2.0), (0.5, 1.0), (0.9, 1.2), (1e-3, 3.0)] {
+        let r1: f64 = 1.0;
+        let a = ((r1 - r2) / d).asin();
+        let exact = r1 * r1 * (PI / 2.0 + a) + r2 * r2 * (PI / 2.0 - a) + (r1 + r2) * d * a.cos();
+        let c = [Vector2::new(0.3, -0.2), Vector2::new(0.3 + d, -0.2)];
+        let est = hull_area_discs(&c, &[r1, r2]);
+        // The stated bound, and 1e-5 relative (1024 points a circle).
+        assert!(
+            (est.value - exact).abs() <= est.error,
+            "{r2} {d}: {est:?} vs {exact}"
+        );
+        assert!(est.error < 1e-5 * exact, "{est:?}");
+    }
+    // In the aggregate: (0.5, 2) in the xy projection, 0.7764 (the union is
+    // pi (1 + 1/4)); along x the discs are concentric, 1.
+    let p = [Vector3::zeros(), Vector3::new(2.0, 0.0, 0.0)];
+    let c2 = convexity_2d(&p, &[1.0, 0.5]).unwrap();
+    let a = 0.25f64.asin();
+    let hull = PI / 2.0 + a + 0.25 * (PI / 2.0 - a) + 3.0 * a.cos();
+    assert!(
+        (c2.xy.value - 1.25 * PI / hull).abs() <= c2.xy.error,
+        "{c2:?}"
+    );
+    assert!((c2.xy.value - 0.7764).abs() < 1e-4, "{c2:?}");
+    assert_eq!(c2.yz.value, 1.0);
+}
+
 #[test]
 fn straight_chain_coordination_and_capsule_convexity() {
     for n in [2usize, 3, 5, 10, 40] {
