@@ -32,13 +32,25 @@ pub fn radius_of_gyration(positions: &[Vector3<f64>], radii: &[f64]) -> f64 {
 }
 
 /// Fractal prefactor implied by Eq. 24 at a given dimension: `k_f = N / (R_g / r)^D_f`.
+///
+/// `None` where it is undefined: `R_g = 0` (a single sphere, or centres that all
+/// coincide, has no size for `N` to scale with; Eq. 24 would give infinity), and any
+/// input that makes it no positive finite number (`R_g / r` so small that its power
+/// underflows, a non-positive radius, no spheres).
+///
+/// ```
+/// use analysis::fractal_prefactor;
+/// assert_eq!(fractal_prefactor(2, 1.0, 1.0, 1.8), Some(2.0));
+/// assert_eq!(fractal_prefactor(1, 0.0, 1.0, 1.8), None);
+/// ```
 pub fn fractal_prefactor(
     n: usize,
     radius_of_gyration: f64,
     primary_radius: f64,
     fractal_dimension: f64,
-) -> f64 {
-    n as f64 / (radius_of_gyration / primary_radius).powf(fractal_dimension)
+) -> Option<f64> {
+    let kf = n as f64 / (radius_of_gyration / primary_radius).powf(fractal_dimension);
+    (radius_of_gyration > 0.0 && kf.is_finite() && kf > 0.0).then_some(kf)
 }
 
 /// A single-aggregate fractal-dimension estimate with its uncertainty.

@@ -78,8 +78,9 @@ pub struct Morphology {
     pub convexity_3d: Convexity3d,
     /// 2D convexities.
     pub convexity_2d: Convexity2d,
-    /// `k_f` at [`AnalysisOptions::fractal_dimension`].
-    pub fractal_prefactor: f64,
+    /// `k_f` at [`AnalysisOptions::fractal_dimension`] (`None` where undefined: a
+    /// single sphere, `R_g = 0`; see [`fractal_prefactor`]).
+    pub fractal_prefactor: Option<f64>,
     /// Fitted fractal dimension (`None` for small or compact aggregates).
     pub fractal_dimension: Option<FractalDimension>,
 }

@@ -34,6 +34,38 @@ fn one_sphere_has_no_neighbours_and_unit_convexities() {
         assert!(close(v, 1.0, 1e-14));
     }
     assert_eq!(radius_of_gyration(&p, &r), 0.0);
+    // N = k_f (R_g / r)^D_f holds for no k_f at R_g = 0.
+    assert_eq!(fractal_prefactor(1, 0.0, r[0], 1.8), None);
+    let m = analyze(&p, &r, &AnalysisOptions::default()).unwrap();
+    assert_eq!((m.fractal_prefactor, m.fractal_dimension), (None, None));
+}
+
+/// Eq. 24 at its edges: two touching equal spheres have R_g = r, so k_f = N
+/// = 2 at any D_f; centres that coincide, or lie so close that (R_g / r)^D_f
+/// underflows, have no k_f (it would be infinite).
+#[test]
+fn the_fractal_prefactor_is_undefined_only_without_a_size() {
+    let r = 14e-9;
+    let two = [Vector3::zeros(), Vector3::new(2.0 * r, 0.0, 0.0)];
+    let m = analyze(&two, &[r, r], &AnalysisOptions::default()).unwrap();
+    assert_eq!(m.radius_of_gyration, r);
+    assert_eq!(m.fractal_prefactor, Some(2.0));
+    for gap in [0.0, 1e-200 * r] {
+        let p = [Vector3::zeros(), Vector3::new(gap, 0.0, 0.0)];
+        let m = analyze(&p, &[r, r], &AnalysisOptions::default()).unwrap();
+        assert_eq!(m.fractal_prefactor, None, "gap {gap:e}");
+    }
+    // Compact but not coincident: defined, and huge.
+    let kf = fractal_prefactor(2, 1e-100, 1.0, 1.8).unwrap();
+    assert!(close(kf, 2e180, 1e-12), "{kf:e}");
+    for (n, rg, pr) in [
+        (0, 1.0, 1.0),
+        (2, 1.0, 0.0),
+        (2, 1.0, -1.0),
+        (2, f64::NAN, 1.0),
+    ] {
+        assert_eq!(fractal_prefactor(n, rg, pr, 1.8), None, "{n} {rg} {pr}");
+    }
 }
 
 /// The hull of two unequal discs, closed form: arcs of pi + 2 a and pi - 2 a
@@ -201,7 +233,7 @@ fn authors_n150_reference_values() {
     let r = 14e-9;
     let rg = radius_of_gyration(&a.positions, &a.radii);
     assert!((rg / r - 13.41).abs() < 0.005, "Rg/r = {}", rg / r);
-    let kf = fractal_prefactor(150, rg, r, 1.8);
+    let kf = fractal_prefactor(150, rg, r, 1.8).unwrap();
     assert!((kf - 1.401).abs() < 0.0005, "kf = {kf}");
     // 150 pairs within 1 % of a diameter of touching.
     assert_eq!(neighbour_pairs(&a.positions, &a.radii, 0.01).len(), 150);
@@ -230,7 +262,8 @@ fn authors_fractal_dimension_near_1_8() {
             radius_of_gyration(&a.positions, &a.radii),
             14e-9,
             1.8,
-        );
+        )
+        .unwrap();
         assert!((kf - 1.4).abs() < 0.1, "{f}: kf = {kf}");
     }
 }

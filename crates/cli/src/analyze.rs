@@ -22,10 +22,14 @@ A directory stands for its *.csv, *.txt, *.dat, *.xyz and *.vtk files, sorted by
 JSON (--json), one file: one object with exactly the keys
   n, radius_of_gyration (m), coordination_number, convexity_3d, convexity_2d (mean of the
   three projections), convexity_2d_xy, convexity_2d_xz, convexity_2d_yz, fractal_prefactor
-  (at --df), fractal_dimension (pair-correlation slope; null when too small or compact).
+  (at --df), fractal_dimension (pair-correlation slope).
+A quantity that is undefined for the file is null (`-` in the table):
+  fractal_prefactor when R_g = 0 (a single sphere: N = k_f (R_g / r)^Df holds for no k_f);
+  fractal_dimension below 8 spheres, or when R_g < 3 r (too compact for a fractal range).
 Several files: {\"files\": [{\"path\": P, \"metrics\": {the object above}}, ...],
   \"ensemble\": {KEY: {\"n\", \"mean\", \"sd\", \"ci95_low\", \"ci95_high\"}, ...}} with the
-  Student-t 95 % confidence interval of the mean over the files, for every key.
+  Student-t 95 % confidence interval of the mean over the files where the key is defined
+  (\"n\" counts them; sd and the interval are null below 2).
 
 Errors (unreadable or malformed file) are one line `FILE:LINE:COLUMN: message`, exit code 2.";
 
@@ -61,7 +65,8 @@ pub struct Args {
     /// Aggregate files, or directories of them.
     #[arg(required = true, value_name = "FILE|DIR")]
     pub inputs: Vec<PathBuf>,
-    /// Print JSON instead of a table (see --help for the shape).
+    /// Print JSON instead of a table (see --help for the shape). A quantity
+    /// that is undefined for a file is null there, `-` in the table.
     #[arg(long)]
     pub json: bool,
     /// Column order of headerless text files.
@@ -77,6 +82,8 @@ pub struct Args {
     #[arg(long, default_value_t = 0.01)]
     pub gap: f64,
     /// Fractal dimension at which the prefactor k_f is evaluated (Eq. 24).
+    /// k_f is undefined for a single sphere (R_g = 0: N = k_f (R_g / r)^Df
+    /// holds for no k_f); the fitted Df below 8 spheres or when R_g < 3 r.
     #[arg(long, default_value_t = 1.8)]
     pub df: f64,
 }
@@ -193,7 +200,7 @@ fn values(m: &Morphology) -> [Option<f64>; 10] {
         Some(m.convexity_2d.xy.value),
         Some(m.convexity_2d.xz.value),
         Some(m.convexity_2d.yz.value),
-        Some(m.fractal_prefactor),
+        m.fractal_prefactor,
         m.fractal_dimension.map(|d| d.value),
     ]
 }
@@ -324,7 +331,7 @@ fn table(results: &[(String, String, Morphology)], ensemble: &[Summary], cfg: &C
     }
     let _ = writeln!(
         s,
-        "gap {} of a diameter, k_f at Df = {}, Df from the pair-correlation slope (± standard error)\n",
+        "gap {} of a diameter, k_f at Df = {}, Df from the pair-correlation slope (± standard error); -: undefined (--help says when)\n",
         cfg.analysis.gap_fraction, cfg.analysis.fractal_dimension
     );
     let head = [
@@ -342,11 +349,10 @@ fn table(results: &[(String, String, Morphology)], ensemble: &[Summary], cfg: &C
             m.n.to_string(),
             format!("{:.3}", m.radius_of_gyration * 1e9),
         ];
-        row.extend(
-            v[2..9]
-                .iter()
-                .map(|x| format!("{:.4}", x.unwrap_or(f64::NAN))),
-        );
+        row.extend(v[2..9].iter().map(|x| match x {
+            Some(x) if x.is_finite() => format!("{x:.4}"),
+            _ => "-".into(),
+        }));
         row.push(match m.fractal_dimension {
             Some(d) => format!("{:.3} ± {:.3}", d.value, d.std_error),
             None => "-".into(),

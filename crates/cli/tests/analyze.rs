@@ -269,3 +269,139 @@ fn duplicated_spheres_are_refused_and_deep_overlaps_noted() {
     let o = soot(&["analyze", chain.to_str().unwrap()]);
     assert!(!String::from_utf8_lossy(&o.stderr).contains("note"));
 }
+
+/// The table's cells of `file`'s row (split on runs of spaces; the Df cell
+/// `1.739 ± 0.062` is three of them).
+fn table_row(stdout: &[u8], file: &str) -> Vec<String> {
+    let s = String::from_utf8_lossy(stdout);
+    let line = s
+        .lines()
+        .find(|l| l.starts_with(file))
+        .unwrap_or_else(|| panic!("no row for {file} in\n{s}"));
+    line.split_whitespace().map(str::to_string).collect()
+}
+
+/// A single sphere has R_g = 0: N = k_f (R_g / r)^Df holds for no k_f (the
+/// table printed `inf`), and there is no Df to fit. Both are `-` in the
+/// table and null in JSON, and an ensemble counts k_f over the other files.
+#[test]
+fn a_single_sphere_has_no_fractal_prefactor_or_dimension() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("one.csv");
+    std::fs::write(&one, "x,y,z,r\n1e-8,2e-8,-3e-8,1.4e-8\n").unwrap();
+    let t = soot(&["analyze", one.to_str().unwrap()]);
+    assert!(t.status.success());
+    let row = table_row(&t.stdout, "one.csv");
+    let want = [
+        "one.csv", "1", "0.000", "0.0000", "1.0000", "1.0000", "1.0000", "1.0000", "1.0000", "-",
+        "-",
+    ];
+    assert_eq!(row, want);
+    let s = String::from_utf8_lossy(&t.stdout);
+    assert!(!s.contains("inf") && !s.contains("NaN"), "{s}");
+    let v = json(&soot(&["analyze", "--json", one.to_str().unwrap()]));
+    assert_eq!(v["n"], 1);
+    assert_eq!(v["radius_of_gyration"].as_f64(), Some(0.0));
+    assert_eq!(v["coordination_number"].as_f64(), Some(0.0));
+    assert_eq!(v["convexity_3d"].as_f64(), Some(1.0));
+    assert!(v["fractal_prefactor"].is_null(), "{v}");
+    assert!(v["fractal_dimension"].is_null(), "{v}");
+    // Beside two chains: k_f over the chains alone, which have one.
+    for n in [3, 5] {
+        std::fs::write(dir.path().join(format!("chain{n}.csv")), chain_csv(n)).unwrap();
+    }
+    let v = json(&soot(&["analyze", "--json", dir.path().to_str().unwrap()]));
+    // Sorted by name: chain3, chain5, one.
+    assert!(v["files"][2]["path"].as_str().unwrap().ends_with("one.csv"));
+    let kf: Vec<f64> = (0..2)
+        .map(|k| {
+            v["files"][k]["metrics"]["fractal_prefactor"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    let e = &v["ensemble"]["fractal_prefactor"];
+    assert_eq!(e["n"], 2);
+    assert!((e["mean"].as_f64().unwrap() - (kf[0] + kf[1]) / 2.0).abs() < 1e-12);
+    assert_eq!(v["ensemble"]["n"]["n"], 3);
+}
+
+/// Two spheres. Touching and equal: R_g = r, so k_f = N = 2 at any Df, and
+/// Df is undefined (fewer than 8). A radius of 7 nm beside 14 nm, 28 nm
+/// apart: the side projections' hull has the closed form of
+/// `hull_of_two_unequal_discs_matches_the_closed_form` (analysis), and
+/// their 2D convexity is 0.7764; it was 1, the smaller disc left out of
+/// the hull.
+#[test]
+fn two_spheres_have_a_prefactor_and_the_exact_convexity() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("two.csv");
+    std::fs::write(&f, "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,1.4e-8\n").unwrap();
+    let v = json(&soot(&["analyze", "--json", f.to_str().unwrap()]));
+    assert!((v["fractal_prefactor"].as_f64().unwrap() - 2.0).abs() < 1e-12);
+    assert!(v["fractal_dimension"].is_null(), "{v}");
+    let t = soot(&["analyze", f.to_str().unwrap()]);
+    let row = table_row(&t.stdout, "two.csv");
+    assert_eq!((row[9].as_str(), row[10].as_str()), ("2.0000", "-"));
+    std::fs::write(&f, "x,y,z,r\n0,0,0,1.4e-8\n2.8e-8,0,0,7e-9\n").unwrap();
+    let v = json(&soot(&["analyze", "--json", f.to_str().unwrap()]));
+    let a = 0.25f64.asin();
+    let pi = std::f64::consts::PI;
+    let hull = pi / 2.0 + a + 0.25 * (pi / 2.0 - a) + 3.0 * a.cos();
+    for key in ["convexity_2d_xy", "convexity_2d_xz"] {
+        // The hull of 1024 points a circle, within 1e-5 (its stated bound).
+        let c = v[key].as_f64().unwrap();
+        assert!((c - 1.25 * pi / hull).abs() < 1e-5, "{key} {c}");
+    }
+    assert_eq!(v["convexity_2d_yz"].as_f64(), Some(1.0));
+    // R_g of masses 1 and 1/8 (r^3) d apart: d sqrt(m1 m2) / (m1 + m2);
+    // k_f with the mean radius, 10.5 nm.
+    let rg = 2.8e-8 * (1.0f64 / 8.0).sqrt() / (9.0 / 8.0);
+    let kf = 2.0 / (rg / 1.05e-8).powf(1.8);
+    assert!((v["radius_of_gyration"].as_f64().unwrap() / rg - 1.0).abs() < 1e-12);
+    assert!((v["fractal_prefactor"].as_f64().unwrap() / kf - 1.0).abs() < 1e-12);
+}
+
+/// The authors' aggregate, where every quantity is defined, gives the
+/// values it gave before undefined ones became null (printed by the build
+/// before, 1e-12 relative: the same arithmetic, give or take the order of a
+/// sum), and its table row has no `-`.
+#[test]
+fn the_authors_aggregate_is_unchanged() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../analysis/tests/data/authors_n150.txt"
+    );
+    let v = json(&soot(&["analyze", "--json", path]));
+    for (key, before) in [
+        ("radius_of_gyration", 1.8778806083599856e-7),
+        ("coordination_number", 2.0),
+        ("convexity_3d", 0.08104292921564253),
+        ("convexity_2d", 0.5463729133555824),
+        ("convexity_2d_xy", 0.40690329952080817),
+        ("convexity_2d_xz", 0.7349275792789967),
+        ("convexity_2d_yz", 0.4972878612669423),
+        ("fractal_prefactor", 1.4012620624679173),
+        ("fractal_dimension", 1.7390736550855026),
+    ] {
+        let x = v[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key}: {}", v[key]));
+        assert!((x / before - 1.0).abs() < 1e-12, "{key}: {x} vs {before}");
+    }
+    let t = soot(&["analyze", path]);
+    let row = table_row(&t.stdout, "authors_n150.txt");
+    assert_eq!(row.len(), 13, "{row:?}");
+    assert!(row.iter().all(|c| c != "-"), "{row:?}");
+    assert_eq!(&row[9..], ["1.4013", "1.739", "±", "0.062"]);
+}
+
+/// --help says when a quantity is undefined, in the flags and the long help.
+#[test]
+fn help_says_when_a_quantity_is_undefined() {
+    let out = soot(&["analyze", "--help"]);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("k_f is undefined for a single sphere"), "{s}");
+    assert!(s.contains("is null there, `-` in the table"), "{s}");
+    assert!(s.contains("fractal_prefactor when R_g = 0"), "{s}");
+}
