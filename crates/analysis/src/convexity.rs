@@ -21,7 +21,9 @@ pub struct Convexity3d {
 
 /// 3D convexity `vol(union of spheres) / vol(convex hull of spheres)`; see
 /// [`union_volume`] and [`hull_volume_spheres`] for the methods and their exactness.
-/// Exact (to rounding) for equal radii without triple overlaps.
+/// Exact (to rounding) for equal radii without triple overlaps. Any length unit: where
+/// the volumes leave the normal doubles (radii beyond about 1e100 or below 1e-100) the
+/// ratio is taken from the volumes in units of the mean radius.
 pub fn convexity_3d(
     positions: &[Vector3<f64>],
     radii: &[f64],
@@ -29,8 +31,16 @@ pub fn convexity_3d(
     validate(positions, radii)?;
     let u = union_volume(positions, radii);
     let h = hull_volume_spheres(positions, radii);
-    let value = (u.value / h.value).min(1.0);
-    let error = value * (u.error / u.value + h.error / h.value);
+    let ratio = |u: &UnionVolume, h: &Estimate| {
+        let value = (u.value / h.value).min(1.0);
+        (value, value * (u.error / u.value + h.error / h.value))
+    };
+    let (value, error) = if u.value.is_normal() && h.value.is_normal() {
+        ratio(&u, &h)
+    } else {
+        let (p, r, _) = normalise(positions, radii);
+        ratio(&union_volume(&p, &r), &hull_volume_spheres(&p, &r))
+    };
     Ok(Convexity3d {
         value,
         error,

@@ -11,11 +11,28 @@ pub const DEFAULT_FRACTAL_DIMENSION: f64 = 1.8;
 /// their centre of mass (paper, text after Eq. 24), mass-weighted with `m_i ∝ r_i^3`. For
 /// equal spheres this is the plain RMS distance of the centres, the paper's definition; the
 /// spheres' own moments of inertia (`(3/5) r^2` each) are not included.
+///
+/// Any length unit: where `r^3` or the squares leave the normal doubles (radii beyond
+/// about 1e100 or below 1e-100), the sums are taken again in units of the largest radius.
 pub fn radius_of_gyration(positions: &[Vector3<f64>], radii: &[f64]) -> f64 {
     let n = positions.len().min(radii.len());
     if n == 0 {
         return 0.0;
     }
+    let (positions, radii) = (&positions[..n], &radii[..n]);
+    let (rg, wsum) = gyration(positions, radii);
+    if rg.is_finite() && wsum.is_normal() {
+        return rg;
+    }
+    let s = radii.iter().copied().fold(0.0f64, f64::max);
+    let p: Vec<Vector3<f64>> = positions.iter().map(|p| p / s).collect();
+    let r: Vec<f64> = radii.iter().map(|r| r / s).collect();
+    s * gyration(&p, &r).0
+}
+
+/// Radius of gyration, mass-weighted with `r^3`, and the sum of the weights.
+fn gyration(positions: &[Vector3<f64>], radii: &[f64]) -> (f64, f64) {
+    let n = positions.len();
     let w: Vec<f64> = radii[..n].iter().map(|r| r * r * r).collect();
     let wsum: f64 = w.iter().sum();
     let cm = positions[..n]
@@ -28,7 +45,7 @@ pub fn radius_of_gyration(positions: &[Vector3<f64>], radii: &[f64]) -> f64 {
         .zip(&w)
         .map(|(p, &m)| m * (p - cm).norm_squared())
         .sum();
-    (s / wsum).sqrt()
+    ((s / wsum).sqrt(), wsum)
 }
 
 /// Fractal prefactor implied by Eq. 24 at a given dimension: `k_f = N / (R_g / r)^D_f`.

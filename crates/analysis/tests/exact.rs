@@ -313,3 +313,37 @@ fn fractal_dimension_does_not_depend_on_the_rounding_of_contacts() {
         "Df {lo} / {mid} / {hi} for contacts just below, at and above 2 r"
     );
 }
+
+/// R_g and the convexities do not depend on the length unit, as far out as
+/// the reader takes lengths: radii of 1e150 m cubed overflow, and of 1e-300
+/// m underflow, so R_g came out NaN and the 3D convexity 1 (NaN clamped).
+/// 1e-12 relative: the same geometry, rounded differently.
+#[test]
+fn radius_of_gyration_and_convexity_take_any_unit() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/authors_n50.txt");
+    let a = read_aggregate(std::path::Path::new(path), &ReadOptions::default()).unwrap();
+    // And three unequal spheres with a triple overlap (the sliced union).
+    let three = (
+        vec![
+            Vector3::zeros(),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.5, 0.8, 0.0),
+        ],
+        vec![1.0, 0.9, 1.1],
+    );
+    for (p, r) in [(a.positions, a.radii), three] {
+        let rg = radius_of_gyration(&p, &r);
+        let c3 = convexity_3d(&p, &r).unwrap().value;
+        let c2 = convexity_2d(&p, &r).unwrap().mean;
+        for k in [1e150, 1e-150, 1e295, 1e-290] {
+            let pk: Vec<_> = p.iter().map(|x| x * k).collect();
+            let rk: Vec<f64> = r.iter().map(|x| x * k).collect();
+            let rgk = radius_of_gyration(&pk, &rk) / k;
+            assert!((rgk / rg - 1.0).abs() < 1e-12, "x{k:e}: Rg {rgk} vs {rg}");
+            let c3k = convexity_3d(&pk, &rk).unwrap().value;
+            assert!(close(c3k, c3, 1e-12), "x{k:e}: {c3k} vs {c3}");
+            let c2k = convexity_2d(&pk, &rk).unwrap().mean;
+            assert!(close(c2k, c2, 1e-12), "x{k:e}: {c2k} vs {c2}");
+        }
+    }
+}
