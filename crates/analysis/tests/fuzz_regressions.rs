@@ -89,6 +89,14 @@ fn a_points_count_beyond_the_file_is_refused_at_the_count() {
         e.to_string(),
         "fuzz.vtk:5:2: POINTS count 3074457345618258602 needs 3 values a point, but only 3 values follow"
     );
+    // As the fuzzer found it (the writer's seed, mutated).
+    let e = regression("aggregate_vtk", "points_count_beyond_the_file.as_found");
+    assert_eq!((e.line, e.column), (5, 2), "{e}");
+    assert!(
+        e.to_string()
+            .contains("POINTS count 3074457345618258602 needs 3 values a point"),
+        "{e}"
+    );
     // A count whose 3 n overflows usize is refused the same way.
     let text = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 18446744073709551615 double\n0 0 0\n";
     let e = parse_aggregate(text, "t.vtk", &Default::default()).unwrap_err();
@@ -116,6 +124,14 @@ fn lengths_that_overflow_in_metres_are_refused_with_their_cell() {
         e.to_string().ends_with(
             "-2.5e8 primary radii of 1e300 m is -inf m, beyond the largest double: is the unit right?"
         ),
+        "{e}"
+    );
+    let e = regression(
+        "aggregate_vtk",
+        "radius_units_overflow_to_infinity.as_found",
+    );
+    assert!(
+        matches!(e.kind, ReadErrorKind::OutOfRange { metres, .. } if metres.is_infinite()),
         "{e}"
     );
     let e = regression("aggregate_csv", "radius_units_overflow_to_infinity");
