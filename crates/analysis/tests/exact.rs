@@ -34,6 +34,73 @@ fn one_sphere_has_no_neighbours_and_unit_convexities() {
         assert!(close(v, 1.0, 1e-14));
     }
     assert_eq!(radius_of_gyration(&p, &r), 0.0);
+    // N = k_f (R_g / r)^D_f holds for no k_f at R_g = 0.
+    assert_eq!(fractal_prefactor(1, 0.0, r[0], 1.8), None);
+    let m = analyze(&p, &r, &AnalysisOptions::default()).unwrap();
+    assert_eq!((m.fractal_prefactor, m.fractal_dimension), (None, None));
+}
+
+/// Eq. 24 at its edges: two touching equal spheres have R_g = r, so k_f = N
+/// = 2 at any D_f; centres that coincide, or lie so close that (R_g / r)^D_f
+/// underflows, have no k_f (it would be infinite).
+#[test]
+fn the_fractal_prefactor_is_undefined_only_without_a_size() {
+    let r = 14e-9;
+    let two = [Vector3::zeros(), Vector3::new(2.0 * r, 0.0, 0.0)];
+    let m = analyze(&two, &[r, r], &AnalysisOptions::default()).unwrap();
+    assert_eq!(m.radius_of_gyration, r);
+    assert_eq!(m.fractal_prefactor, Some(2.0));
+    for gap in [0.0, 1e-200 * r] {
+        let p = [Vector3::zeros(), Vector3::new(gap, 0.0, 0.0)];
+        let m = analyze(&p, &[r, r], &AnalysisOptions::default()).unwrap();
+        assert_eq!(m.fractal_prefactor, None, "gap {gap:e}");
+    }
+    // Compact but not coincident: defined, and huge.
+    let kf = fractal_prefactor(2, 1e-100, 1.0, 1.8).unwrap();
+    assert!(close(kf, 2e180, 1e-12), "{kf:e}");
+    for (n, rg, pr) in [
+        (0, 1.0, 1.0),
+        (2, 1.0, 0.0),
+        (2, 1.0, -1.0),
+        (2, f64::NAN, 1.0),
+    ] {
+        assert_eq!(fractal_prefactor(n, rg, pr, 1.8), None, "{n} {rg} {pr}");
+    }
+}
+
+/// The hull of two unequal discs, closed form: arcs of pi + 2 a and pi - 2 a
+/// (sin a = (r1 - r2) / d) joined by two tangents of length d cos a, each
+/// closing a trapezoid of area (r1 + r2) d cos a / 2 with the centres. The
+/// smaller disc, on the hull of the centres, was skipped by the sampling, so
+/// the area came out as the larger disc's alone (2D convexity 1).
+#[test]
+fn hull_of_two_unequal_discs_matches_the_closed_form() {
+    use nalgebra::Vector2;
+    for (r2, d) in [(0.5, 2.0), (0.5, 1.0), (0.9, 1.2), (1e-3, 3.0)] {
+        let r1: f64 = 1.0;
+        let a = ((r1 - r2) / d).asin();
+        let exact = r1 * r1 * (PI / 2.0 + a) + r2 * r2 * (PI / 2.0 - a) + (r1 + r2) * d * a.cos();
+        let c = [Vector2::new(0.3, -0.2), Vector2::new(0.3 + d, -0.2)];
+        let est = hull_area_discs(&c, &[r1, r2]);
+        // The stated bound, and 1e-5 relative (1024 points a circle).
+        assert!(
+            (est.value - exact).abs() <= est.error,
+            "{r2} {d}: {est:?} vs {exact}"
+        );
+        assert!(est.error < 1e-5 * exact, "{est:?}");
+    }
+    // In the aggregate: (0.5, 2) in the xy projection, 0.7764 (the union is
+    // pi (1 + 1/4)); along x the discs are concentric, 1.
+    let p = [Vector3::zeros(), Vector3::new(2.0, 0.0, 0.0)];
+    let c2 = convexity_2d(&p, &[1.0, 0.5]).unwrap();
+    let a = 0.25f64.asin();
+    let hull = PI / 2.0 + a + 0.25 * (PI / 2.0 - a) + 3.0 * a.cos();
+    assert!(
+        (c2.xy.value - 1.25 * PI / hull).abs() <= c2.xy.error,
+        "{c2:?}"
+    );
+    assert!((c2.xy.value - 0.7764).abs() < 1e-4, "{c2:?}");
+    assert_eq!(c2.yz.value, 1.0);
 }
 
 #[test]
@@ -166,7 +233,7 @@ fn authors_n150_reference_values() {
     let r = 14e-9;
     let rg = radius_of_gyration(&a.positions, &a.radii);
     assert!((rg / r - 13.41).abs() < 0.005, "Rg/r = {}", rg / r);
-    let kf = fractal_prefactor(150, rg, r, 1.8);
+    let kf = fractal_prefactor(150, rg, r, 1.8).unwrap();
     assert!((kf - 1.401).abs() < 0.0005, "kf = {kf}");
     // 150 pairs within 1 % of a diameter of touching.
     assert_eq!(neighbour_pairs(&a.positions, &a.radii, 0.01).len(), 150);
@@ -195,7 +262,8 @@ fn authors_fractal_dimension_near_1_8() {
             radius_of_gyration(&a.positions, &a.radii),
             14e-9,
             1.8,
-        );
+        )
+        .unwrap();
         assert!((kf - 1.4).abs() < 0.1, "{f}: kf = {kf}");
     }
 }
@@ -244,4 +312,38 @@ fn fractal_dimension_does_not_depend_on_the_rounding_of_contacts() {
         (lo - mid).abs() < 1e-9 && (hi - mid).abs() < 1e-9,
         "Df {lo} / {mid} / {hi} for contacts just below, at and above 2 r"
     );
+}
+
+/// R_g and the convexities do not depend on the length unit, as far out as
+/// the reader takes lengths: radii of 1e150 m cubed overflow, and of 1e-300
+/// m underflow, so R_g came out NaN and the 3D convexity 1 (NaN clamped).
+/// 1e-12 relative: the same geometry, rounded differently.
+#[test]
+fn radius_of_gyration_and_convexity_take_any_unit() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/authors_n50.txt");
+    let a = read_aggregate(std::path::Path::new(path), &ReadOptions::default()).unwrap();
+    // And three unequal spheres with a triple overlap (the sliced union).
+    let three = (
+        vec![
+            Vector3::zeros(),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.5, 0.8, 0.0),
+        ],
+        vec![1.0, 0.9, 1.1],
+    );
+    for (p, r) in [(a.positions, a.radii), three] {
+        let rg = radius_of_gyration(&p, &r);
+        let c3 = convexity_3d(&p, &r).unwrap().value;
+        let c2 = convexity_2d(&p, &r).unwrap().mean;
+        for k in [1e150, 1e-150, 1e295, 1e-290] {
+            let pk: Vec<_> = p.iter().map(|x| x * k).collect();
+            let rk: Vec<f64> = r.iter().map(|x| x * k).collect();
+            let rgk = radius_of_gyration(&pk, &rk) / k;
+            assert!((rgk / rg - 1.0).abs() < 1e-12, "x{k:e}: Rg {rgk} vs {rg}");
+            let c3k = convexity_3d(&pk, &rk).unwrap().value;
+            assert!(close(c3k, c3, 1e-12), "x{k:e}: {c3k} vs {c3}");
+            let c2k = convexity_2d(&pk, &rk).unwrap().mean;
+            assert!(close(c2k, c2, 1e-12), "x{k:e}: {c2k} vs {c2}");
+        }
+    }
 }
