@@ -52,8 +52,14 @@ impl AfmFilter {
     /// the end of the interval.
     #[inline]
     pub fn step(&mut self, force: f64, dt: f64) -> f64 {
+        self.step_decayed(force, dt, (-self.omega0 * dt).exp())
+    }
+
+    /// [`AfmFilter::step`] with `a = exp(-omega0 dt)` given (computed once
+    /// for a run of equal steps).
+    #[inline]
+    pub fn step_decayed(&mut self, force: f64, dt: f64, a: f64) -> f64 {
         let x = self.omega0 * dt;
-        let a = (-x).exp();
         let g = a * self.g + x * a * self.x1 + (1.0 - a - x * a) * force;
         self.x1 = a * self.x1 + (1.0 - a) * force;
         self.g = g;

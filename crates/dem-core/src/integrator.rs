@@ -174,7 +174,7 @@ impl Integrator for SemiImplicitEuler {
     fn step(&mut self, p: &mut Particles, scene: &mut Scene, dt: f64) -> Result<(), StepError> {
         refuse_slow_models(self, scene)?;
         scene.ensure_forces(p);
-        kick_drift_predict(p, dt, dt, 0.0);
+        crate::vectorized!(kick_drift_predict(p, dt, dt, 0.0));
         scene.compute_forces(p, dt, Quadrature::Left);
         scene.state.step += 1;
         scene.state.time += dt;

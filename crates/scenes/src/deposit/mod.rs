@@ -127,9 +127,21 @@ impl SceneConfig for Config {
     }
 }
 
+/// The sections an AFM scene's particle models are built from.
+pub struct PairModels<'a> {
+    /// `[friction]`.
+    pub friction: &'a contact_models::FrictionParams,
+    /// `[bond]`.
+    pub bond: &'a crate::config::BondCfg,
+    /// `[vdw]`.
+    pub vdw: &'a contact_models::VdwParams,
+    /// `[neighbor_list]`.
+    pub neighbor_list: &'a crate::config::NeighborCfg,
+}
+
 /// The particle models of an AFM scene: bonds (with necks), friction, and
 /// van der Waals (with a non-zero Hamaker constant); every one validated.
-pub(crate) fn pair_models(
+pub fn pair_models(
     friction: &contact_models::FrictionParams,
     bond: &crate::config::BondCfg,
     vdw: &contact_models::VdwParams,

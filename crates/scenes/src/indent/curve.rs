@@ -57,9 +57,14 @@ pub struct Recorder {
     pub points: Vec<CurvePoint>,
     /// Index of the next sample (0..=samples).
     pub next: u64,
+    /// Step of the next sample (`u64::MAX` after the last).
+    pub next_step: u64,
     /// Largest attraction (minus the filtered force) over every step, N,
     /// and the displacement where it occurred, m.
     pub pull_off: (f64, f64),
+    /// (dt, exp(-omega0 dt)) of the last step.
+    #[serde(skip)]
+    decay: (f64, f64),
 }
 
 /// [`AfmFilter`]'s state as plain values (for checkpoints).
@@ -86,7 +91,9 @@ impl Recorder {
             last_force: force0,
             points: Vec::new(),
             next: 0,
+            next_step: 0,
             pull_off: (f64::NEG_INFINITY, 0.0),
+            decay: (0.0, 0.0),
         }
     }
 
@@ -98,13 +105,24 @@ impl Recorder {
     #[inline]
     pub fn step(&mut self, force: f64, dt: f64, displacement: f64) -> f64 {
         let mut f = AfmFilter::from_state(self.filter.omega0, self.filter.x1, self.filter.g);
-        let g = f.step(self.last_force, dt);
+        let g = f.step_decayed(self.last_force, dt, self.decay(dt));
         (self.filter.x1, self.filter.g) = f.state();
         self.last_force = force;
         if -g > self.pull_off.0 {
             self.pull_off = (-g, displacement);
         }
         g
+    }
+}
+
+impl Recorder {
+    /// exp(-omega0 dt), computed once per dt.
+    #[inline]
+    fn decay(&mut self, dt: f64) -> f64 {
+        if self.decay.0 != dt {
+            self.decay = (dt, (-self.filter.omega0 * dt).exp());
+        }
+        self.decay.1
     }
 }
 

@@ -312,6 +312,7 @@ fn force_sample_step(k: u64, samples: u64, total: u64) -> u64 {
 }
 
 /// Record the force sample due at `step`, if any.
+#[inline]
 fn sample_force(
     cfg: &Config,
     state: &mut State,
@@ -320,12 +321,12 @@ fn sample_force(
     filtered: f64,
     displacement: f64,
 ) {
+    if step != state.recorder.next_step {
+        return;
+    }
     let samples = cfg.indentation.force_samples;
     let total = cfg.total_steps();
     let r = &mut state.recorder;
-    if r.next > samples || force_sample_step(r.next, samples, total) != step {
-        return;
-    }
     r.points.push(CurvePoint {
         t: step as f64 * cfg.dt(),
         tip_z: state.apex_z0 + displacement,
@@ -336,6 +337,11 @@ fn sample_force(
     while r.next <= samples && force_sample_step(r.next, samples, total) <= step {
         r.next += 1;
     }
+    r.next_step = if r.next <= samples {
+        force_sample_step(r.next, samples, total)
+    } else {
+        u64::MAX
+    };
 }
 
 /// What the force curve says: the pull-off force, its displacement, the

@@ -196,7 +196,7 @@ pub fn panels_png(
                         .map_err(|e| e.to_string())?;
                 }
                 let style = if c.faint {
-                    color.mix(0.35).stroke_width(1)
+                    color.mix(0.15).stroke_width(1)
                 } else {
                     color.stroke_width(2)
                 };

@@ -251,16 +251,27 @@ impl<R: Recipe> Sim<R> {
     /// bound and finite forces. A blow-up grows by orders of magnitude per
     /// step; catching it here keeps non-finite positions out of the next
     /// step (the neighbour-list build does not terminate on them).
+    ///
+    /// One pass without branches, which vectorises: the largest squared
+    /// speed (translation and surface speed of rotation), and the sum of
+    /// every force and torque component, which is finite if each of them
+    /// is (a sum that overflows only calls the full guard early).
     fn quick_ok(&self) -> bool {
         let vmax = self.cfg.guard().max_speed;
-        let v2 = vmax * vmax;
         let p = &self.p;
-        (0..p.len()).all(|i| {
-            p.vel[i].norm_squared() <= v2
-                && p.omega[i].norm_squared() * (p.radius[i] * p.radius[i]) <= v2
-                && p.force[i].iter().all(|c| c.is_finite())
-                && p.torque[i].iter().all(|c| c.is_finite())
-        })
+        let n = p.len();
+        let (vel, omega, radius) = (&p.vel[..n], &p.omega[..n], &p.radius[..n]);
+        let (force, torque) = (&p.force[..n], &p.torque[..n]);
+        let (mut v2, mut sum) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            let w2 = omega[i].norm_squared() * (radius[i] * radius[i]);
+            v2 = v2.max(vel[i].norm_squared()).max(w2);
+            // A NaN or infinite component anywhere makes the sum so (max skips NaN).
+            let (v, w, f, t) = (vel[i], omega[i], force[i], torque[i]);
+            sum +=
+                ((v.x + v.y + v.z) + (w.x + w.y + w.z)) + ((f.x + f.y + f.z) + (t.x + t.y + t.z));
+        }
+        v2 <= vmax * vmax && sum.is_finite()
     }
 
     fn snapshot(&mut self) -> Result<(), SceneError> {
@@ -347,6 +358,16 @@ impl<R: Recipe> Sim<R> {
         let every = self.cfg.guard().every;
         let dt = self.dt();
         let outer = self.cfg.outer_steps();
+        // The step of the next sample, kept rather than recomputed each step.
+        let due = |sim: &Self| {
+            let k = sim.prog.next_sample;
+            if k <= c.samples {
+                sim.sample_at(k)
+            } else {
+                u64::MAX
+            }
+        };
+        let mut next_due = due(self);
         while self.scene.state.step < self.total {
             // A pause waits for the end of an outer step, where the state is
             // the scheme's (and a checkpoint of it resumes to the same bits).
@@ -370,8 +391,7 @@ impl<R: Recipe> Sim<R> {
                 .map_err(|e| SceneError::runtime(e.to_string()))?;
             let step = self.scene.state.step;
             R::after_step(&self.cfg, &mut self.state, &self.p, &self.scene, step);
-            let k = self.prog.next_sample;
-            let sample_due = k <= c.samples && self.sample_at(k) == step;
+            let sample_due = step == next_due;
             let vtk_due =
                 c.vtk_every > 0 && (step.is_multiple_of(c.vtk_every) || step == self.total);
             let ck_due = c.checkpoint_every > 0 && step.is_multiple_of(c.checkpoint_every);
@@ -387,7 +407,9 @@ impl<R: Recipe> Sim<R> {
                 }
             }
             if sample_due {
-                if let Some(stop) = self.sample_if_due()? {
+                let stop = self.sample_if_due()?;
+                next_due = due(self);
+                if let Some(stop) = stop {
                     if c.vtk_every > 0 {
                         self.snapshot()?;
                     }
