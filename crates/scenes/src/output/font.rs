@@ -1,68 +1,63 @@
-//! A system TrueType font for plot labels, registered with plotters once per
-//! process. Shared by the `soot` plots and the `work_precision` example.
+//! The font of the plot labels: DejaVu Sans, shipped with the program
+//! (`crates/scenes/assets/DejaVuSans.ttf`, under the Bitstream Vera
+//! licence of `assets/DejaVuSans.LICENSE`), so that every machine draws
+//! labelled axes, and the same plot is the same bytes on every machine.
+//! Registered with plotters once per process; shared by the `soot` plots
+//! and the `work_precision` example.
 
-/// Font files tried for the plot labels, in order; then any `.ttf` under the
-/// system font directories. Without one the plot is drawn without text.
-const FONT_CANDIDATES: &[&str] = &[
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu-sans-fonts/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/usr/share/fonts/liberation/LiberationSans-Regular.ttf",
-    "/Library/Fonts/Arial.ttf",
-    "/System/Library/Fonts/Supplemental/Arial.ttf",
-    "C:\\Windows\\Fonts\\arial.ttf",
-];
+/// DejaVu Sans 2.37 (Book), 760 kB.
+pub static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
-fn find_ttf(dir: &std::path::Path, depth: usize) -> Option<std::path::PathBuf> {
-    let mut entries: Vec<_> = std::fs::read_dir(dir)
-        .ok()?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
-    entries.sort();
-    for p in &entries {
-        if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("ttf")) {
-            return Some(p.clone());
-        }
-    }
-    if depth == 0 {
-        return None;
-    }
-    entries
-        .iter()
-        .filter(|p| p.is_dir())
-        .find_map(|p| find_ttf(p, depth - 1))
-}
-
-/// Register a system font for plotters once per process; false when none loads.
+/// Register the shipped font as plotters' "sans-serif" once per process;
+/// false only if plotters refuses it (it does not: a test says so).
 pub fn ensure_font() -> bool {
     use std::sync::OnceLock;
     static LOADED: OnceLock<bool> = OnceLock::new();
     *LOADED.get_or_init(|| {
-        let mut paths: Vec<std::path::PathBuf> = FONT_CANDIDATES
-            .iter()
-            .map(std::path::PathBuf::from)
-            .collect();
-        for d in ["/usr/share/fonts", "/usr/local/share/fonts"] {
-            if let Some(p) = find_ttf(std::path::Path::new(d), 3) {
-                paths.push(p);
-            }
-        }
-        for p in paths {
-            if let Ok(bytes) = std::fs::read(&p) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font(
-                    "sans-serif",
-                    plotters::style::FontStyle::Normal,
-                    bytes,
-                )
-                .is_ok()
-                {
-                    return true;
-                }
-            }
-        }
-        false
+        plotters::style::register_font(
+            "sans-serif",
+            plotters::style::FontStyle::Normal,
+            DEJAVU_SANS,
+        )
+        .is_ok()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::plot::{panels_png, Curve, Panel, BLUE, PLOT_H, PLOT_W};
+
+    /// Columns left of x = 60 px holding dark pixels above y = 600 px (the
+    /// x axis is below it): glyphs of the y labels fill many; an unlabelled
+    /// plot's y axis (at x = 20) one or two.
+    fn dark_columns(png: &[u8]) -> usize {
+        let img = image::load_from_memory_with_format(png, image::ImageFormat::Png)
+            .expect("a PNG")
+            .to_rgb8();
+        (0..60)
+            .filter(|&x| (0..600).any(|y| img.get_pixel(x, y).0.iter().all(|&c| c < 100)))
+            .count()
+    }
+
+    /// The labels are drawn whatever fonts the machine has: the shipped one
+    /// is registered, and the label strip holds glyphs.
+    #[test]
+    fn plots_carry_their_labels_without_a_system_font() {
+        assert!(ensure_font());
+        let x: Vec<f64> = (0..20).map(f64::from).collect();
+        let panel = Panel {
+            x_label: "t (ns)".into(),
+            y_label: "coordination number".into(),
+            curves: vec![Curve::new("c", BLUE, x.iter().map(|v| v * 0.1).collect())],
+            points: Vec::new(),
+            x,
+        };
+        let png = |text| panels_png(&[panel.clone()], (1, 1), (PLOT_W, PLOT_H), text).unwrap();
+        let (with, without) = (dark_columns(&png(true)), dark_columns(&png(false)));
+        assert!(
+            with >= 10 && without <= 2,
+            "dark columns: {with} labelled, {without} not"
+        );
+    }
 }

@@ -75,10 +75,16 @@ pub struct Checkpoint<R: Recipe> {
 pub fn encode<R: Recipe>(ck: &Checkpoint<R>) -> Result<Vec<u8>, String> {
     let payload = bincode::serde::encode_to_vec(ck, bincode::config::standard())
         .map_err(|e| format!("cannot encode checkpoint: {e}"))?;
+    Ok(seal::<R>(&payload))
+}
+
+/// A checkpoint file of the scene `R` around the bincode `payload`: the
+/// magic header, the payload and its checksum.
+pub fn seal<R: Recipe>(payload: &[u8]) -> Vec<u8> {
     let mut out = R::MAGIC.to_vec();
-    out.extend_from_slice(&payload);
-    out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
-    Ok(out)
+    out.extend_from_slice(payload);
+    out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+    out
 }
 
 /// Decode a checkpoint; `name` is used in errors.

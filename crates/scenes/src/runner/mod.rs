@@ -454,6 +454,15 @@ pub fn resume<R: Recipe>(
     sim::resume::<R>(ck, dir, opts)
 }
 
+/// Check everything a resume checks of the checkpoint `ck` (named `name`
+/// in errors) but its directory: its configuration, particles and states,
+/// with the models rebuilt from the configuration. What the fuzz target
+/// `checkpoint_decode` and `--resume` share.
+pub fn check_checkpoint<R: Recipe>(ck: &Checkpoint<R>, name: &Path) -> Result<(), SceneError> {
+    let cfg = sim::checkpoint_config(ck, name)?;
+    sim::restored_scene(ck, &cfg, name).map(|_| ())
+}
+
 /// Read the checkpoint of the run in `dir`; errors name the file, and say
 /// when the run is complete or stopped without one.
 pub fn load_checkpoint<R: Recipe>(dir: &Path) -> Result<Checkpoint<R>, SceneError> {

@@ -659,6 +659,44 @@ fn section<R: Recipe>() -> &'static str {
     }
 }
 
+/// The resolved configuration inside the checkpoint `ck` of the file `name`.
+pub(super) fn checkpoint_config<R: Recipe>(
+    ck: &Checkpoint<R>,
+    name: &Path,
+) -> Result<R::Config, SceneError> {
+    let cfg: R::Config = toml::from_str(&ck.config_toml).map_err(|e| {
+        SceneError::input(format!(
+            "{}: configuration inside the checkpoint is invalid: {e}",
+            name.display()
+        ))
+    })?;
+    cfg.resolve()
+        .map_err(|e| SceneError::input(format!("{}: {e}", name.display())))
+}
+
+/// The scene of the checkpoint `ck` (of the file `name`) under its
+/// configuration `cfg`: its particles checked, the models rebuilt and the
+/// pair and scene states restored, each checked; a damaged part is refused.
+pub(super) fn restored_scene<R: Recipe>(
+    ck: &Checkpoint<R>,
+    cfg: &R::Config,
+    name: &Path,
+) -> Result<Scene, SceneError> {
+    let p = &ck.particles;
+    let damaged =
+        |e: String| SceneError::input(format!("{}: damaged checkpoint: {e}", name.display()));
+    p.check().map_err(|e| damaged(e.to_string()))?;
+    // The bounds a file's aggregate must meet (a forged or damaged state
+    // with a stray coordinate would otherwise run, or stall the analysis).
+    analysis::io::check_spread(&p.pos, &p.radius).map_err(|(_, e)| damaged(e.to_string()))?;
+    let mut scene = R::rebuild(cfg, p, ck.scene.bonds.clone(), &ck.state)?;
+    scene
+        .restore(ck.scene.clone(), p)
+        .map_err(|e| damaged(e.to_string()))?;
+    R::restore(&mut scene, &ck.state, p).map_err(damaged)?;
+    Ok(scene)
+}
+
 /// See [`super::resume`].
 pub(super) fn resume<R: Recipe>(
     ck: Checkpoint<R>,
@@ -666,15 +704,7 @@ pub(super) fn resume<R: Recipe>(
     opts: &RunOptions,
 ) -> Result<RunReport, SceneError> {
     let name = dir.join(checkpoint::FILE);
-    let cfg: R::Config = toml::from_str(&ck.config_toml).map_err(|e| {
-        SceneError::input(format!(
-            "{}: configuration inside the checkpoint is invalid: {e}",
-            name.display()
-        ))
-    })?;
-    let cfg = cfg
-        .resolve()
-        .map_err(|e| SceneError::input(format!("{}: {e}", name.display())))?;
+    let cfg = checkpoint_config(&ck, &name)?;
     // A checkpoint copied in from another run would write its outputs next
     // to this run's config.toml and initial.csv.
     let here = dir.join("config.toml");
@@ -702,18 +732,8 @@ pub(super) fn resume<R: Recipe>(
             )));
         }
     }
+    let scene = restored_scene(&ck, &cfg, &name)?;
     let p = ck.particles;
-    let damaged =
-        |e: String| SceneError::input(format!("{}: damaged checkpoint: {e}", name.display()));
-    p.check().map_err(|e| damaged(e.to_string()))?;
-    // The bounds a file's aggregate must meet (a forged or damaged state
-    // with a stray coordinate would otherwise run, or stall the analysis).
-    analysis::io::check_spread(&p.pos, &p.radius).map_err(|(_, e)| damaged(e.to_string()))?;
-    let mut scene = R::rebuild(&cfg, &p, ck.scene.bonds.clone(), &ck.state)?;
-    scene
-        .restore(ck.scene, &p)
-        .map_err(|e| damaged(e.to_string()))?;
-    R::restore(&mut scene, &ck.state, &p).map_err(damaged)?;
     let integ = R::integrator(&cfg)?;
     let dt_crit = scene.critical_dt(&p, integ.as_ref());
     let total = cfg.total_steps();
