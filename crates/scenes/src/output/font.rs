@@ -53,7 +53,9 @@ mod tests {
             points: Vec::new(),
             x,
         };
-        let png = |text| panels_png(&[panel.clone()], (1, 1), (PLOT_W, PLOT_H), text).unwrap();
+        let png = |text| {
+            panels_png(std::slice::from_ref(&panel), (1, 1), (PLOT_W, PLOT_H), text).unwrap()
+        };
         let (with, without) = (dark_columns(&png(true)), dark_columns(&png(false)));
         assert!(
             with >= 10 && without <= 2,
