@@ -35,6 +35,36 @@ enum Command {
     Restructure(Box<restructure::Args>),
     /// Coordination number, convexity and fractal parameters of aggregates.
     Analyze(analyze::Args),
+    /// Recompute an ensemble's statistics (ensemble.csv, .json, the time
+    /// series and plot) from whatever members are complete; safe while members
+    /// still run (e.g. the tasks of a Slurm job array, --member-of).
+    Ensemble(EnsembleArgs),
+}
+
+/// Flags of `soot ensemble`.
+#[derive(clap::Args)]
+struct EnsembleArgs {
+    /// The ensemble's directory (the --out of its --seeds runs).
+    dir: std::path::PathBuf,
+}
+
+/// `soot ensemble DIR`, for the scene the manifest names.
+fn ensemble(a: EnsembleArgs) -> Result<(), output::CliError> {
+    let dir = &a.dir;
+    match scenes::ensemble::scene_of(dir).as_deref() {
+        Some("restructure") => scene::collect::<scenes::restructure::Restructure>(dir),
+        Some("deposit") => scene::collect::<scenes::deposit::Deposit>(dir),
+        Some("indent") => scene::collect::<scenes::indent::Indent>(dir),
+        Some(other) => Err(output::CliError::usage(format!(
+            "{}: an ensemble of an unknown scene {other:?}",
+            dir.display()
+        ))),
+        None => Err(output::CliError::usage(format!(
+            "{}: not an ensemble (no readable {})",
+            dir.display(),
+            scenes::ensemble::MANIFEST
+        ))),
+    }
 }
 
 /// Say when `SOOT_SIMD` names no tier, or one this CPU cannot run: the
@@ -133,6 +163,7 @@ fn main() -> ExitCode {
             restructure::run(*a)
         }
         Command::Analyze(a) => analyze::run(a),
+        Command::Ensemble(a) => ensemble(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

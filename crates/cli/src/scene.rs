@@ -20,6 +20,14 @@ pub struct RunArgs {
     /// Members run at once in an ensemble (default: the number of cores).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
+    /// Run only this process's share of the --seeds ensemble: the members
+    /// at positions K, K + M, K + 2M, ... of the seed list (K from 0), into
+    /// the shared --out DIR, so that a job array of M tasks covers it (one
+    /// task per value of K). Members already complete are kept, those with a
+    /// checkpoint resume: submit the same command again after a time limit.
+    /// `soot ensemble DIR` gathers the statistics at any time.
+    #[arg(long, value_name = "K/M", requires_all = ["seeds", "out"])]
+    pub member_of: Option<String>,
     /// Output directory (default: a new folder under runs/).
     #[arg(long, value_name = "DIR", conflicts_with = "resume")]
     pub out: Option<PathBuf>,
@@ -61,6 +69,7 @@ impl RunArgs {
             quiet: self.quiet,
             jobs: self.jobs,
             out: self.out.as_deref(),
+            member_of: self.member_of.as_deref(),
         }
     }
 }
@@ -77,6 +86,8 @@ pub struct Common<'a> {
     pub jobs: Option<usize>,
     /// `--out`.
     pub out: Option<&'a Path>,
+    /// `--member-of`.
+    pub member_of: Option<&'a str>,
 }
 
 impl Common<'_> {
@@ -155,8 +166,17 @@ pub fn run_ensemble<R: Recipe>(
     if let Some(why) = R::members_identical(&members) {
         return Err(CliError::usage(why));
     }
-    let (out, _) = common.out_dir(&R::dir_stem(&members[0].1, Some(seeds)))?;
-    let report = ensemble::start::<R>(members, &out, common.jobs()?, opts)?;
+    let report = match common.member_of {
+        Some(spec) => {
+            let part = ensemble::Part::parse(spec).map_err(CliError::usage)?;
+            let out = common.out.expect("clap requires --out with --member-of");
+            ensemble::start_part::<R>(members, part, out, common.jobs()?, opts)?
+        }
+        None => {
+            let (out, _) = common.out_dir(&R::dir_stem(&members[0].1, Some(seeds)))?;
+            ensemble::start::<R>(members, &out, common.jobs()?, opts)?
+        }
+    };
     print_ensemble::<R>(&report)?;
     Ok(report)
 }
@@ -233,9 +253,36 @@ fn print_run<R: Recipe>(r: &RunReport) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Seeds as ranges: `1-3,7,9-10`.
+fn seed_list(seeds: &[u64]) -> String {
+    let mut sorted = seeds.to_vec();
+    sorted.sort_unstable();
+    let mut parts: Vec<String> = Vec::new();
+    let mut k = 0;
+    while k < sorted.len() {
+        let mut e = k;
+        while e + 1 < sorted.len() && sorted[e + 1] == sorted[e] + 1 {
+            e += 1;
+        }
+        parts.push(if e == k {
+            sorted[k].to_string()
+        } else {
+            format!("{}-{}", sorted[k], sorted[e])
+        });
+        k = e + 1;
+    }
+    parts.join(",")
+}
+
+/// Recompute the ensemble files of `dir` from its complete members and report.
+pub fn collect<R: Recipe>(dir: &Path) -> Result<(), CliError> {
+    let report = ensemble::collect::<R>(dir)?;
+    print_ensemble::<R>(&report)
+}
+
 /// Print an ensemble's outcome and statistics; failed members give the
 /// largest of their exit codes, a pause 130.
-fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
+pub fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
     println!(
         "{}: ensemble of {} in {}: {} complete, {} paused, {} failed ({:.1} s)",
         R::NAME,
@@ -266,6 +313,19 @@ fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
     }
     if !r.not_started.is_empty() {
         println!("  {} members not started", r.not_started.len());
+    }
+    if !r.pending.is_empty() {
+        println!(
+            "  {} members pending (no summary yet: running elsewhere, or not started): seeds {}",
+            r.pending.len(),
+            seed_list(&r.pending)
+        );
+    }
+    if !r.failures.is_empty() {
+        println!(
+            "  failed: seeds {}",
+            seed_list(&r.failures.iter().map(|f| f.0).collect::<Vec<_>>())
+        );
     }
     if !r.paused.is_empty() || !r.not_started.is_empty() {
         println!(

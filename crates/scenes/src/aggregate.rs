@@ -35,7 +35,13 @@ pub fn load(
     match &a.file {
         Some(path) => {
             let agg = analysis::io::read_aggregate(path, &a.read_options(particle.radius))
-                .map_err(|e| SceneError::input(format!("cannot read the aggregate: {e}")))?;
+                .map_err(|e| {
+                    let msg = format!("cannot read the aggregate: {e}");
+                    match e.kind {
+                        analysis::io::ReadErrorKind::Io(_) => SceneError::io(msg),
+                        _ => SceneError::input(msg),
+                    }
+                })?;
             let detail = format!(
                 "{} ({}, {} spheres)",
                 path.display(),

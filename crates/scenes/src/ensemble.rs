@@ -132,6 +132,8 @@ enum Task<C> {
     /// that resumes it (checkpoints are not all held at once).
     Resume,
     Done,
+    /// Another process's member (`Part`): only reported.
+    Other,
 }
 
 /// What an ensemble did, for the caller to report.
@@ -147,6 +149,9 @@ pub struct EnsembleReport {
     pub paused: Vec<u64>,
     /// Seeds of members not started (a pause came first).
     pub not_started: Vec<u64>,
+    /// Seeds of other processes' members with no summary yet (running, or
+    /// not started).
+    pub pending: Vec<u64>,
     /// Seeds of members that failed, with why.
     pub failures: Vec<(u64, SceneError)>,
     /// The statistics of each quantity over the complete members, by group and name.
@@ -185,7 +190,7 @@ pub fn start<R: Recipe>(
         ));
     }
     std::fs::create_dir_all(out)
-        .map_err(|e| SceneError::input(format!("cannot create {}: {e}", out.display())))?;
+        .map_err(|e| SceneError::io(format!("cannot create {}: {e}", out.display())))?;
     for (seed, _) in &members {
         let d = member_dir(out, *seed);
         if d.exists() {
@@ -280,11 +285,30 @@ pub fn resume<R: Recipe>(
     opts: &RunOptions,
 ) -> Result<EnsembleReport, SceneError> {
     let members = read_manifest::<R>(out)?;
+    continue_members::<R>(members, Part::WHOLE, out, jobs, opts, true)
+}
+
+/// Run the members of `part` of `members` in `out` as they stand: complete
+/// ones stay, those with a checkpoint resume, the others start (again);
+/// the rest are other processes'. `refuse_complete`: an error when there
+/// is nothing to run.
+fn continue_members<R: Recipe>(
+    members: Vec<(u64, R::Config)>,
+    part: Part,
+    out: &Path,
+    jobs: usize,
+    opts: &RunOptions,
+    refuse_complete: bool,
+) -> Result<EnsembleReport, SceneError> {
     let (mut tasks, mut total, mut done) = (Vec::new(), 0, 0);
     let mut plot = false;
-    for (seed, cfg) in members {
+    for (position, (seed, cfg)) in members.into_iter().enumerate() {
         let dir = member_dir(out, seed);
-        if tasks.is_empty() {
+        if !part.takes(position) {
+            tasks.push((seed, Task::Other));
+            continue;
+        }
+        if tasks.iter().all(|(_, t)| matches!(t, Task::Other)) {
             for n in R::notes(&cfg) {
                 opts.monitor.note(&n);
             }
@@ -312,7 +336,11 @@ pub fn resume<R: Recipe>(
         };
         tasks.push((seed, task));
     }
-    if tasks.iter().all(|(_, t)| matches!(t, Task::Done)) {
+    if refuse_complete
+        && tasks
+            .iter()
+            .all(|(_, t)| matches!(t, Task::Done | Task::Other))
+    {
         return Err(SceneError::input(format!(
             "{}: the ensemble is already complete ({} members)",
             out.display(),
@@ -320,6 +348,130 @@ pub fn resume<R: Recipe>(
         )));
     }
     execute::<R>(tasks, out, jobs, opts, total, done, plot)
+}
+
+/// Which members of an ensemble a process runs: those at positions
+/// `index`, `index + count`, `index + 2 count`, ... of the seed list
+/// (positions from 0), so that `count` processes (a job array) cover it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Part {
+    /// This process's position among the processes, from 0.
+    pub index: usize,
+    /// The number of processes.
+    pub count: usize,
+}
+
+impl Part {
+    /// Every member.
+    pub const WHOLE: Part = Part { index: 0, count: 1 };
+
+    /// `K/M` (from `--member-of`): K from 0, below M.
+    pub fn parse(spec: &str) -> Result<Part, String> {
+        let bad =
+            |why: &str| format!("--member-of {spec:?}: {why} (expected K/M, 0 <= K < M, e.g. 0/4)");
+        let (k, m) = spec.split_once('/').ok_or_else(|| bad("no '/'"))?;
+        let k: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| bad("K is not a whole number"))?;
+        let m: usize = m
+            .trim()
+            .parse()
+            .map_err(|_| bad("M is not a whole number"))?;
+        if m == 0 {
+            return Err(bad("M must be at least 1"));
+        }
+        if k >= m {
+            return Err(bad("K must be below M (K counts from 0)"));
+        }
+        Ok(Part { index: k, count: m })
+    }
+
+    /// Whether the member at `position` of the seed list is this part's.
+    pub fn takes(&self, position: usize) -> bool {
+        position % self.count == self.index
+    }
+}
+
+/// Run this process's `part` of the ensemble of `members` in `out`, joining
+/// the processes that run the other parts: the first to come writes the
+/// manifest, the others check that theirs is the same (a directory holding
+/// an ensemble of another configuration is refused, its members untouched).
+/// A member complete already is kept, one with a checkpoint resumes (a task
+/// killed at its time limit and submitted again), the others start. No
+/// coordination between the processes is needed: each writes only its
+/// members' folders, and every file is written whole (atomically), so the
+/// ensemble files each process writes at its end, or [`collect`] at any
+/// time, see complete members only.
+pub fn start_part<R: Recipe>(
+    members: Vec<(u64, R::Config)>,
+    part: Part,
+    out: &Path,
+    jobs: usize,
+    opts: &RunOptions,
+) -> Result<EnsembleReport, SceneError> {
+    if members.is_empty() {
+        return Err(SceneError::input(
+            "--seeds: an ensemble needs at least one seed",
+        ));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| SceneError::io(format!("cannot create {}: {e}", out.display())))?;
+    if let Some(m) = ["summary.json", "timeseries.csv", "checkpoint.bin"]
+        .iter()
+        .find(|m| out.join(m).exists())
+    {
+        return Err(SceneError::input(format!(
+            "{} holds a single run ({m} exists), not an ensemble: choose another --out",
+            out.display()
+        )));
+    }
+    let manifest = Manifest {
+        scene: (R::NAME != "restructure").then(|| R::NAME.to_string()),
+        member: members
+            .iter()
+            .map(|(seed, cfg)| MemberEntry {
+                seed: *seed,
+                config: cfg.to_toml(),
+            })
+            .collect(),
+    };
+    let path = out.join(MANIFEST);
+    if path.is_file() {
+        let theirs = read_manifest::<R>(out)?;
+        let same_seeds =
+            theirs.len() == members.len() && theirs.iter().zip(&members).all(|(a, b)| a.0 == b.0);
+        if !same_seeds {
+            return Err(SceneError::input(format!(
+                "{}: holds an ensemble of other seeds ({} members; this one has {}): every process of a job array must be given the same --seeds",
+                out.display(),
+                theirs.len(),
+                members.len()
+            )));
+        }
+        if let Some(((seed, _), _)) = theirs.iter().zip(&members).find(|(a, b)| a.1 != b.1) {
+            return Err(SceneError::input(format!(
+                "{}: holds an ensemble of another configuration (seed {seed} differs): every process of a job array must be given the same settings",
+                out.display()
+            )));
+        }
+    } else {
+        let text = toml::to_string(&manifest).map_err(|e| SceneError::runtime(e.to_string()))?;
+        write_atomic(&path, text.as_bytes())?;
+    }
+    continue_members::<R>(members, part, out, jobs, opts, false)
+}
+
+/// Recompute the ensemble files of `out` from whatever members are
+/// complete, running nothing: safe while members still run elsewhere.
+pub fn collect<R: Recipe>(out: &Path) -> Result<EnsembleReport, SceneError> {
+    let members = read_manifest::<R>(out)?;
+    let plot = members.iter().any(|(_, c)| c.output().plot);
+    let results = members
+        .into_iter()
+        .map(|(seed, _)| (seed, Outcome::Elsewhere))
+        .collect();
+    report::<R>(out, results, 0, 0.0, plot, &RunOptions::default())
 }
 
 /// Run the tasks on `jobs` threads under one progress report, then write
@@ -337,18 +489,27 @@ fn execute<R: Recipe>(
     let n = tasks.len();
     let todo = tasks
         .iter()
-        .filter(|(_, t)| !matches!(t, Task::Done))
+        .filter(|(_, t)| matches!(t, Task::Start(_) | Task::Resume))
+        .count();
+    let mine = tasks
+        .iter()
+        .filter(|(_, t)| !matches!(t, Task::Other))
         .count();
     let jobs = jobs.clamp(1, todo.max(1));
+    let share = if mine < n {
+        format!(", {mine} of them this process's")
+    } else {
+        String::new()
+    };
     opts.monitor.note(&format!(
-        "{}: ensemble of {n} members in {} ({todo} to run on {jobs} thread{})",
+        "{}: ensemble of {n} members in {}{share} ({todo} to run on {jobs} thread{})",
         R::NAME,
         out.display(),
         if jobs == 1 { "" } else { "s" }
     ));
-    opts.monitor.begin(total_steps, done_steps, Some(n));
-    let finished = AtomicUsize::new(n - todo);
-    opts.monitor.member_finished(n - todo, n);
+    opts.monitor.begin(total_steps, done_steps, Some(mine));
+    let finished = AtomicUsize::new(mine - todo);
+    opts.monitor.member_finished(mine - todo, mine);
     let member_opts = RunOptions {
         log: false,
         member: true,
@@ -359,23 +520,24 @@ fn execute<R: Recipe>(
         .build()
         .map_err(|e| SceneError::runtime(format!("cannot start {jobs} threads: {e}")))?;
     let wall0 = Instant::now();
-    let results: Vec<(u64, Option<Result<(), SceneError>>)> = pool.install(|| {
+    let results: Vec<(u64, Outcome)> = pool.install(|| {
         tasks
             .into_par_iter()
             .map(|(seed, task)| {
                 let dir = member_dir(out, seed);
-                if opts.pause.requested() && !matches!(task, Task::Done) {
+                if opts.pause.requested() && matches!(task, Task::Start(_) | Task::Resume) {
                     // Not started: a later resume starts or resumes it as before.
-                    return (seed, None);
+                    return (seed, Outcome::Skipped);
                 }
                 let r = match task {
                     Task::Start(cfg) => R::launch(*cfg, &dir, &member_opts),
                     Task::Resume => R::relaunch(&dir, &member_opts),
-                    Task::Done => return (seed, Some(Ok(()))),
+                    Task::Done => return (seed, Outcome::Ran(Ok(()))),
+                    Task::Other => return (seed, Outcome::Elsewhere),
                 };
                 let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                opts.monitor.member_finished(k, n);
-                (seed, Some(r.map(|_| ())))
+                opts.monitor.member_finished(k, mine);
+                (seed, Outcome::Ran(r.map(|_| ())))
             })
             .collect()
     });
@@ -518,11 +680,21 @@ fn ensemble_plot(
     Some(panels_png(&panels, (2, 1), (PLOT_W, PLOT_H), true))
 }
 
+/// What became of a member in this invocation.
+enum Outcome {
+    /// It ran here (or was complete already), with this result.
+    Ran(Result<(), SceneError>),
+    /// A pause came before it started.
+    Skipped,
+    /// It is another process's (`Part`), or none ran (`collect`): its files tell.
+    Elsewhere,
+}
+
 /// Write `ensemble.csv`, `ensemble_timeseries.csv` and `ensemble.json` (and
 /// the plot), and gather what the caller reports.
 fn report<R: Recipe>(
     out: &Path,
-    results: Vec<(u64, Option<Result<(), SceneError>>)>,
+    results: Vec<(u64, Outcome)>,
     jobs: usize,
     wall: f64,
     plot: bool,
@@ -536,6 +708,7 @@ fn report<R: Recipe>(
     csv.push('\n');
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); quantities.len()];
     let (mut complete, mut paused, mut not_started) = (0usize, Vec::new(), Vec::new());
+    let mut pending = Vec::new();
     let mut complete_seeds = Vec::new();
     let mut failures = Vec::new();
     let mut member_wall = Vec::new();
@@ -543,12 +716,12 @@ fn report<R: Recipe>(
         let dir = member_dir(out, *seed);
         let summary = member_summary(&dir);
         let json = summary_value(&dir);
-        let status = match (r.as_ref(), &summary) {
-            (Some(Err(e)), _) => {
+        let status = match (r, &summary) {
+            (Outcome::Ran(Err(e)), _) => {
                 failures.push((*seed, e.clone()));
                 "failed"
             }
-            (Some(Ok(())), Some(s)) if s.stop.complete => {
+            (_, Some(s)) if s.stop.complete => {
                 complete += 1;
                 complete_seeds.push(*seed);
                 for (q, v) in quantities.iter().zip(values.iter_mut()) {
@@ -565,15 +738,28 @@ fn report<R: Recipe>(
                     "complete"
                 }
             }
+            (Outcome::Elsewhere, Some(s)) if s.stop.reason == "guard" => {
+                let message = json
+                    .as_ref()
+                    .and_then(|j| j.pointer("/stop/message"))
+                    .and_then(|m| m.as_str())
+                    .unwrap_or("stopped by the guard");
+                failures.push((*seed, SceneError::runtime(message)));
+                "failed"
+            }
             (_, Some(_)) => {
                 paused.push(*seed);
                 "paused"
             }
-            (None, None) => {
+            (Outcome::Skipped, None) => {
                 not_started.push(*seed);
                 "not started"
             }
-            (Some(Ok(())), None) => {
+            (Outcome::Elsewhere, None) => {
+                pending.push(*seed);
+                "pending"
+            }
+            (Outcome::Ran(Ok(())), None) => {
                 failures.push((*seed, SceneError::runtime("no summary.json was written")));
                 "failed"
             }
@@ -630,6 +816,7 @@ fn report<R: Recipe>(
         "complete": complete,
         "paused": paused,
         "not_started": not_started,
+        "pending": pending,
         "failed": failures.iter().map(|(s, e)| serde_json::json!({ "seed": s, "message": e.to_string() })).collect::<Vec<_>>(),
         "statistics_over": "complete members; ci95 is the Student-t 95 % interval of the mean",
         "jobs": jobs,
@@ -657,6 +844,7 @@ fn report<R: Recipe>(
         complete,
         paused,
         not_started,
+        pending,
         failures,
         statistics,
         written,

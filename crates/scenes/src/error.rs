@@ -14,6 +14,11 @@ pub enum SceneError {
     /// exits with code 1.
     #[error("{0}")]
     Runtime(String),
+    /// An input file that cannot be read, or an output folder that cannot
+    /// be made, before anything ran (the file system's refusal, not the
+    /// content's). The CLI exits with code 2; Python raises `OSError`.
+    #[error("{0}")]
+    Io(String),
 }
 
 impl SceneError {
@@ -27,15 +32,21 @@ impl SceneError {
         Self::Runtime(message.into())
     }
 
-    /// Whether the error is bad input rather than a failure while running.
+    /// A [`SceneError::Io`].
+    pub fn io(message: impl Into<String>) -> Self {
+        Self::Io(message.into())
+    }
+
+    /// Whether the error is bad input (content or file) rather than a
+    /// failure while running.
     pub fn is_input(&self) -> bool {
-        matches!(self, Self::Input(_))
+        matches!(self, Self::Input(_) | Self::Io(_))
     }
 
     /// The message.
     pub fn message(&self) -> &str {
         match self {
-            Self::Input(m) | Self::Runtime(m) => m,
+            Self::Input(m) | Self::Runtime(m) | Self::Io(m) => m,
         }
     }
 }

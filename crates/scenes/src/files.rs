@@ -28,7 +28,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        SceneError::input(format!("cannot write {}: {e}", path.display()))
+        SceneError::io(format!("cannot write {}: {e}", path.display()))
     })
 }
 
@@ -58,14 +58,14 @@ pub fn check_new_dir(dir: &Path) -> Result<(), SceneError> {
 /// run ever writes into another's folder.
 pub fn new_numbered_dir(parent: &Path, stem: &str) -> Result<PathBuf, SceneError> {
     std::fs::create_dir_all(parent)
-        .map_err(|e| SceneError::input(format!("cannot create {}/: {e}", parent.display())))?;
+        .map_err(|e| SceneError::io(format!("cannot create {}/: {e}", parent.display())))?;
     for k in 1..100_000u32 {
         let dir = parent.join(format!("{stem}-{k:03}"));
         match std::fs::create_dir(&dir) {
             Ok(()) => return Ok(dir),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(e) => {
-                return Err(SceneError::input(format!(
+                return Err(SceneError::io(format!(
                     "cannot create {}: {e}",
                     dir.display()
                 )))

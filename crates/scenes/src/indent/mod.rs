@@ -623,7 +623,7 @@ impl Recipe for Indent {
         let mut cfg = cfg;
         cfg.indentation.deposited = Some(dir.join(DEPOSIT_DIR));
         std::fs::create_dir_all(dir)
-            .map_err(|e| SceneError::input(format!("cannot create {}: {e}", dir.display())))?;
+            .map_err(|e| SceneError::io(format!("cannot create {}: {e}", dir.display())))?;
         // The indentation's configuration first: a resume of a paused
         // deposition knows from it what comes next.
         crate::files::write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;

@@ -598,7 +598,7 @@ pub(super) fn start<R: Recipe>(
         )));
     }
     std::fs::create_dir_all(out)
-        .map_err(|e| SceneError::input(format!("cannot create {}: {e}", out.display())))?;
+        .map_err(|e| SceneError::io(format!("cannot create {}: {e}", out.display())))?;
     let initial = output::morphology(&p.pos, &p.radius, cfg.analysis().neighbor_gap)
         .map_err(|e| SceneError::input(format!("invalid aggregate: {e}")))?;
     let prog = Progress {
