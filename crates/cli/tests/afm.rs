@@ -2,43 +2,14 @@
 //! runs of small aggregates, the tip's path against Eq. 25, pause and
 //! resume, the same bytes at any thread count, and the refusals.
 
+mod common;
+
+use common::{ok, refused, stderr, summary};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn soot(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_soot"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("run soot")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        stderr(o)
-    );
-}
-
-/// `o` was refused as an input error (exit 2) with `needle` in its message.
-fn refused(o: &Output, needle: &str) {
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
-    assert!(
-        stderr(o).contains(needle),
-        "{needle:?} not in {}",
-        stderr(o)
-    );
-}
-
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    common::soot_in(args, cwd, &[])
 }
 
 /// Rows of a CSV the program wrote, by header name.

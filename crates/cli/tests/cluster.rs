@@ -4,29 +4,14 @@
 //! submitted again; `soot ensemble DIR` gathers whatever is complete; and
 //! the refusals leave existing members untouched.
 
+mod common;
+
+use common::{ok, refused, stderr};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn soot(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_soot"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("run soot")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        stderr(o)
-    );
+    common::soot_in(args, cwd, &[])
 }
 
 /// The short restructuring ensemble of the tests.
@@ -130,31 +115,23 @@ fn mismatched_tasks_are_refused_and_leave_the_members() {
     let dir = tmp.path().join("ens");
     ok(&task(&dir, "0/3", &[]));
     let before = member(&dir, 1);
-    let refused = |o: Output, needle: &str| {
-        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-        assert!(
-            stderr(&o).contains(needle),
-            "{needle:?} not in {}",
-            stderr(&o)
-        );
-    };
     // Another configuration in the same directory.
     let mut a: Vec<&str> = RUN
         .iter()
         .map(|s| if *s == "20" { "21" } else { s })
         .collect();
     a.extend(["--member-of", "1/3", "--out", dir.to_str().unwrap()]);
-    refused(soot(&a, tmp.path()), "another configuration");
+    refused(&soot(&a, tmp.path()), "another configuration");
     // Other seeds.
     let mut a: Vec<&str> = RUN
         .iter()
         .map(|s| if *s == "1-5" { "1-6" } else { s })
         .collect();
     a.extend(["--member-of", "1/3", "--out", dir.to_str().unwrap()]);
-    refused(soot(&a, tmp.path()), "other seeds");
-    refused(task(&dir, "3/3", &[]), "K must be below M");
-    refused(task(&dir, "0/0", &[]), "M must be at least 1");
-    refused(task(&dir, "x/2", &[]), "K is not a whole number");
+    refused(&soot(&a, tmp.path()), "other seeds");
+    refused(&task(&dir, "3/3", &[]), "K must be below M");
+    refused(&task(&dir, "0/0", &[]), "M must be at least 1");
+    refused(&task(&dir, "x/2", &[]), "K is not a whole number");
     assert_eq!(member(&dir, 1), before);
     assert!(!dir.join("seed-2").exists());
     // Without --out each task would make a folder of its own.

@@ -206,16 +206,7 @@ pub fn start<R: Recipe>(
             opts.monitor.note(&n);
         }
     }
-    let manifest = Manifest {
-        scene: (R::NAME != "restructure").then(|| R::NAME.to_string()),
-        member: members
-            .iter()
-            .map(|(seed, cfg)| MemberEntry {
-                seed: *seed,
-                config: cfg.to_toml(),
-            })
-            .collect(),
-    };
+    let manifest = manifest_of::<R>(&members);
     let text = toml::to_string(&manifest).map_err(|e| SceneError::runtime(e.to_string()))?;
     write_atomic(&out.join(MANIFEST), text.as_bytes())?;
     let total = members.iter().map(|(_, c)| c.total_steps()).sum();
@@ -225,6 +216,20 @@ pub fn start<R: Recipe>(
         .map(|(seed, cfg)| (seed, Task::Start(Box::new(cfg))))
         .collect();
     execute::<R>(tasks, out, jobs, opts, total, 0, plot)
+}
+
+/// The manifest of `members`.
+fn manifest_of<R: Recipe>(members: &[(u64, R::Config)]) -> Manifest {
+    Manifest {
+        scene: (R::NAME != "restructure").then(|| R::NAME.to_string()),
+        member: members
+            .iter()
+            .map(|(seed, cfg)| MemberEntry {
+                seed: *seed,
+                config: cfg.to_toml(),
+            })
+            .collect(),
+    }
 }
 
 /// Whether `dir` holds an ensemble (its manifest).
@@ -426,16 +431,7 @@ pub fn start_part<R: Recipe>(
             out.display()
         )));
     }
-    let manifest = Manifest {
-        scene: (R::NAME != "restructure").then(|| R::NAME.to_string()),
-        member: members
-            .iter()
-            .map(|(seed, cfg)| MemberEntry {
-                seed: *seed,
-                config: cfg.to_toml(),
-            })
-            .collect(),
-    };
+    let manifest = manifest_of::<R>(&members);
     let path = out.join(MANIFEST);
     if path.is_file() {
         let theirs = read_manifest::<R>(out)?;
