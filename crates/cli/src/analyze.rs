@@ -5,8 +5,8 @@
 
 use crate::output::CliError;
 use analysis::io::{read_aggregate, Columns, ReadOptions, Scale};
-use analysis::{analyze, summarize, AnalysisOptions, Morphology, Summary};
-use serde_json::{json, Map, Value};
+use analysis::{analyze, AnalysisOptions, Morphology, Summary};
+use scenes::analyze::values;
 use std::path::{Path, PathBuf};
 
 const JSON_HELP: &str = "\
@@ -177,52 +177,6 @@ fn is_aggregate_file(p: &Path) -> bool {
 }
 
 /// The keys of the JSON object, in table order.
-const KEYS: [&str; 10] = [
-    "n",
-    "radius_of_gyration",
-    "coordination_number",
-    "convexity_3d",
-    "convexity_2d",
-    "convexity_2d_xy",
-    "convexity_2d_xz",
-    "convexity_2d_yz",
-    "fractal_prefactor",
-    "fractal_dimension",
-];
-
-fn values(m: &Morphology) -> [Option<f64>; 10] {
-    [
-        Some(m.n as f64),
-        Some(m.radius_of_gyration),
-        Some(m.coordination_number),
-        Some(m.convexity_3d.value),
-        Some(m.convexity_2d.mean),
-        Some(m.convexity_2d.xy.value),
-        Some(m.convexity_2d.xz.value),
-        Some(m.convexity_2d.yz.value),
-        m.fractal_prefactor,
-        m.fractal_dimension.map(|d| d.value),
-    ]
-}
-
-fn metrics_json(m: &Morphology) -> Value {
-    let mut o = Map::new();
-    for (k, v) in KEYS.iter().zip(values(m)) {
-        let v = match (*k, v) {
-            ("n", _) => json!(m.n),
-            (_, Some(x)) if x.is_finite() => json!(x),
-            _ => Value::Null,
-        };
-        o.insert((*k).to_string(), v);
-    }
-    Value::Object(o)
-}
-
-fn summary_json(s: &Summary) -> Value {
-    let f = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
-    json!({"n": s.n, "mean": f(s.mean), "sd": f(s.sd), "ci95_low": f(s.ci95_low), "ci95_high": f(s.ci95_high)})
-}
-
 /// Say on stderr which pair of `file` overlaps deepest, if beyond the
 /// restructuring guard's default bound (`guard.max_overlap`), which a
 /// sintered aggregate stays within; beyond it a sphere is most likely
@@ -270,33 +224,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map_err(|e| CliError::usage(format!("{}: {e}", f.display())))?;
         results.push((f.display().to_string(), a.detected.to_string(), m));
     }
-    let ensemble: Vec<Summary> = (0..KEYS.len())
-        .map(|k| {
-            summarize(
-                &results
-                    .iter()
-                    .filter_map(|(_, _, m)| values(m)[k])
-                    .collect::<Vec<_>>(),
-            )
-        })
+    let morphs: Vec<(String, Morphology)> = results
+        .iter()
+        .map(|(p, _, m)| (p.clone(), *m))
         .collect();
+    let ensemble = scenes::analyze::ensemble(&morphs);
     if cfg.json {
         for (path, det, _) in &results {
             eprintln!("note: {path}: {det}");
         }
-        let out = if results.len() == 1 {
-            metrics_json(&results[0].2)
-        } else {
-            let files: Vec<Value> = results
-                .iter()
-                .map(|(p, _, m)| json!({"path": p, "metrics": metrics_json(m)}))
-                .collect();
-            let mut e = Map::new();
-            for (k, s) in KEYS.iter().zip(&ensemble) {
-                e.insert((*k).to_string(), summary_json(s));
-            }
-            json!({"files": files, "ensemble": Value::Object(e)})
-        };
+        let out = scenes::analyze::json(&morphs);
         println!(
             "{}",
             serde_json::to_string_pretty(&out).map_err(|e| CliError::runtime(e.to_string()))?

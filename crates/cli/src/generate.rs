@@ -6,7 +6,7 @@
 
 use crate::output::{write_atomic, CliError};
 use analysis::io::{write_csv, write_vtk};
-use fractal_gen::{derive_seed, generate, Aggregate, GenError, Params};
+use fractal_gen::{batch_params, generate, Aggregate, GenError, Params};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -203,7 +203,7 @@ impl Plan {
                 let width = count.to_string().len().max(4);
                 (0..count)
                     .map(|i| {
-                        let params = base.clone().with_seed(derive_seed(a.seed, i as u64));
+                        let params = batch_params(&base, i as u64);
                         let path = dir.join(format!("agg_{:0width$}.{ext}", i + 1));
                         Job {
                             params,

@@ -377,15 +377,12 @@ pub fn members<C: SceneConfig>(
     seeds.iter().map(|&s| cfg_for(s).map(|c| (s, c))).collect()
 }
 
-/// A scene's configuration parser (`parse_toml`).
-pub type Parse<C> = fn(&str, &Path) -> Result<(C, scenes::config::FileExtras), String>;
-
 /// The configuration file `path`, if any, parsed by `parse` over the
 /// defaults; says which of its items belong to other scenes.
 pub fn read_config<C: Default>(
     path: Option<&Path>,
     scene: &str,
-    parse: Parse<C>,
+    parse: scenes::config::Parse<C>,
 ) -> Result<C, CliError> {
     let Some(path) = path else {
         return Ok(C::default());

@@ -344,6 +344,14 @@ pub fn rg_bounds(n: usize) -> (f64, f64) {
     (pair.max(vol), max)
 }
 
+/// The parameters of aggregate `index` of a batch of `base`: its seed
+/// derived from `base`'s and the index ([`derive_seed`]), so that each
+/// aggregate of `soot generate --count` (and of the Python `generate`) is
+/// the same whatever else is generated beside it.
+pub fn batch_params(base: &Params, index: u64) -> Params {
+    base.clone().with_seed(derive_seed(base.seed, index))
+}
+
 /// SplitMix64 of `seed` and `index`: independent seeds for aggregate `index` of a batch.
 pub fn derive_seed(seed: u64, index: u64) -> u64 {
     splitmix(seed ^ splitmix(index.wrapping_add(0x5851_F42D_4C95_7F2D)))

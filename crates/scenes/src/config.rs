@@ -524,6 +524,10 @@ pub struct FileExtras {
     pub ensemble: Option<u64>,
 }
 
+/// A scene's configuration parser (`parse_toml`): the text of the file at
+/// the path, to the configuration and what the file says beyond it.
+pub type Parse<C> = fn(&str, &Path) -> Result<(C, FileExtras), String>;
+
 /// Remove the tables `sections` and the keys `keys` ((section, key)) from
 /// `t`, naming each removed one in `x.other_scenes`.
 pub(crate) fn take_other_scenes(

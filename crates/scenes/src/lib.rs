@@ -14,6 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod aggregate;
+pub mod analyze;
 pub mod config;
 pub mod deposit;
 pub mod ensemble;
