@@ -224,10 +224,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map_err(|e| CliError::usage(format!("{}: {e}", f.display())))?;
         results.push((f.display().to_string(), a.detected.to_string(), m));
     }
-    let morphs: Vec<(String, Morphology)> = results
-        .iter()
-        .map(|(p, _, m)| (p.clone(), *m))
-        .collect();
+    let morphs: Vec<(String, Morphology)> =
+        results.iter().map(|(p, _, m)| (p.clone(), *m)).collect();
     let ensemble = scenes::analyze::ensemble(&morphs);
     if cfg.json {
         for (path, det, _) in &results {

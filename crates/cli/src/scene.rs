@@ -311,13 +311,14 @@ pub fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
             r.complete
         );
     }
+    let members = |n: usize| format!("{n} member{}", crate::output::plural(n));
     if !r.not_started.is_empty() {
-        println!("  {} members not started", r.not_started.len());
+        println!("  {} not started", members(r.not_started.len()));
     }
     if !r.pending.is_empty() {
         println!(
-            "  {} members pending (no summary yet: running elsewhere, or not started): seeds {}",
-            r.pending.len(),
+            "  {} pending (no summary yet: running elsewhere, or not started): seeds {}",
+            members(r.pending.len()),
             seed_list(&r.pending)
         );
     }
@@ -327,11 +328,13 @@ pub fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
             seed_list(&r.failures.iter().map(|f| f.0).collect::<Vec<_>>())
         );
     }
+    // A job array's task continues by the same command; an ensemble by --resume.
+    let how = match r.part {
+        Some(_) => "submit the same command (the same --member-of) again".to_string(),
+        None => format!("soot {} --resume {}", R::NAME, r.dir.display()),
+    };
     if !r.paused.is_empty() || !r.not_started.is_empty() {
-        println!(
-            "  continue the paused members with --resume {}",
-            r.dir.display()
-        );
+        println!("  continue the paused members: {how}");
     }
     println!("wrote {} in {}", r.written.join(", "), r.dir.display());
     if r.failures.is_empty() && !r.interrupted {
@@ -347,11 +350,9 @@ pub fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
     if r.interrupted {
         code = code.max(crate::interrupt::EXIT_CODE);
         msg += &format!(
-            "interrupted: {} members paused, {} not started; continue with soot {} --resume {}",
-            r.paused.len(),
+            "interrupted: {} paused, {} not started; continue: {how}",
+            members(r.paused.len()),
             r.not_started.len(),
-            R::NAME,
-            r.dir.display()
         );
     }
     if !r.failures.is_empty() {

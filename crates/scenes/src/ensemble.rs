@@ -136,6 +136,16 @@ enum Task<C> {
     Other,
 }
 
+/// The members of one ensemble directory to run, and how much of the work
+/// is done.
+struct Plan<C> {
+    out: PathBuf,
+    tasks: Vec<(u64, Task<C>)>,
+    total: u64,
+    done: u64,
+    plot: bool,
+}
+
 /// What an ensemble did, for the caller to report.
 #[derive(Debug, Clone)]
 pub struct EnsembleReport {
@@ -164,6 +174,8 @@ pub struct EnsembleReport {
     pub wall: f64,
     /// Whether a pause stopped members before they completed.
     pub interrupted: bool,
+    /// The share of a job array this process ran (`None`: the whole ensemble).
+    pub part: Option<Part>,
 }
 
 impl EnsembleReport {
@@ -215,7 +227,19 @@ pub fn start<R: Recipe>(
         .into_iter()
         .map(|(seed, cfg)| (seed, Task::Start(Box::new(cfg))))
         .collect();
-    execute::<R>(tasks, out, jobs, opts, total, 0, plot)
+    let plan = Plan {
+        out: out.to_path_buf(),
+        tasks,
+        total,
+        done: 0,
+        plot,
+    };
+    single(execute::<R>(vec![plan], jobs, opts)?)
+}
+
+/// The one report of a one-plan execution.
+fn single(mut reports: Vec<EnsembleReport>) -> Result<EnsembleReport, SceneError> {
+    Ok(reports.pop().expect("one plan, one report"))
 }
 
 /// The manifest of `members`.
@@ -290,21 +314,21 @@ pub fn resume<R: Recipe>(
     opts: &RunOptions,
 ) -> Result<EnsembleReport, SceneError> {
     let members = read_manifest::<R>(out)?;
-    continue_members::<R>(members, Part::WHOLE, out, jobs, opts, true)
+    let plan = plan_continue::<R>(members, Part::WHOLE, out, opts, true)?;
+    single(execute::<R>(vec![plan], jobs, opts)?)
 }
 
 /// Run the members of `part` of `members` in `out` as they stand: complete
 /// ones stay, those with a checkpoint resume, the others start (again);
 /// the rest are other processes'. `refuse_complete`: an error when there
 /// is nothing to run.
-fn continue_members<R: Recipe>(
+fn plan_continue<R: Recipe>(
     members: Vec<(u64, R::Config)>,
     part: Part,
     out: &Path,
-    jobs: usize,
     opts: &RunOptions,
     refuse_complete: bool,
-) -> Result<EnsembleReport, SceneError> {
+) -> Result<Plan<R::Config>, SceneError> {
     let (mut tasks, mut total, mut done) = (Vec::new(), 0, 0);
     let mut plot = false;
     for (position, (seed, cfg)) in members.into_iter().enumerate() {
@@ -352,7 +376,13 @@ fn continue_members<R: Recipe>(
             tasks.len()
         )));
     }
-    execute::<R>(tasks, out, jobs, opts, total, done, plot)
+    Ok(Plan {
+        out: out.to_path_buf(),
+        tasks,
+        total,
+        done,
+        plot,
+    })
 }
 
 /// Which members of an ensemble a process runs: those at positions
@@ -455,7 +485,10 @@ pub fn start_part<R: Recipe>(
         let text = toml::to_string(&manifest).map_err(|e| SceneError::runtime(e.to_string()))?;
         write_atomic(&path, text.as_bytes())?;
     }
-    continue_members::<R>(members, part, out, jobs, opts, false)
+    let plan = plan_continue::<R>(members, part, out, opts, false)?;
+    let mut report = single(execute::<R>(vec![plan], jobs, opts)?)?;
+    report.part = Some(part);
+    Ok(report)
 }
 
 /// Recompute the ensemble files of `out` from whatever members are
@@ -470,40 +503,41 @@ pub fn collect<R: Recipe>(out: &Path) -> Result<EnsembleReport, SceneError> {
     report::<R>(out, results, 0, 0.0, plot, &RunOptions::default())
 }
 
-/// Run the tasks on `jobs` threads under one progress report, then write
-/// the ensemble's files.
-#[allow(clippy::too_many_arguments)]
+/// Run the tasks of every plan on `jobs` threads under one progress
+/// report, then write each ensemble's files: several ensembles (a study's
+/// fractions) share the threads, so none waits for another's last member.
 fn execute<R: Recipe>(
-    tasks: Vec<(u64, Task<R::Config>)>,
-    out: &Path,
+    plans: Vec<Plan<R::Config>>,
     jobs: usize,
     opts: &RunOptions,
-    total_steps: u64,
-    done_steps: u64,
-    plot: bool,
-) -> Result<EnsembleReport, SceneError> {
-    let n = tasks.len();
-    let todo = tasks
-        .iter()
-        .filter(|(_, t)| matches!(t, Task::Start(_) | Task::Resume))
-        .count();
-    let mine = tasks
-        .iter()
-        .filter(|(_, t)| !matches!(t, Task::Other))
-        .count();
-    let jobs = jobs.clamp(1, todo.max(1));
-    let share = if mine < n {
-        format!(", {mine} of them this process's")
-    } else {
-        String::new()
+) -> Result<Vec<EnsembleReport>, SceneError> {
+    let runs = |t: &Task<R::Config>| matches!(t, Task::Start(_) | Task::Resume);
+    let count = |p: &Plan<R::Config>, f: &dyn Fn(&Task<R::Config>) -> bool| {
+        p.tasks.iter().filter(|(_, t)| f(t)).count()
     };
-    opts.monitor.note(&format!(
-        "{}: ensemble of {n} members in {}{share} ({todo} to run on {jobs} thread{})",
-        R::NAME,
-        out.display(),
-        if jobs == 1 { "" } else { "s" }
-    ));
-    opts.monitor.begin(total_steps, done_steps, Some(mine));
+    let own = |t: &Task<R::Config>| !matches!(t, Task::Other);
+    let todo: usize = plans.iter().map(|p| count(p, &runs)).sum();
+    let mine: usize = plans.iter().map(|p| count(p, &own)).sum();
+    let jobs = jobs.clamp(1, todo.max(1));
+    for p in &plans {
+        let (n, owned) = (p.tasks.len(), count(p, &own));
+        let share = if owned < n {
+            format!(", {owned} of them this process's")
+        } else {
+            String::new()
+        };
+        opts.monitor.note(&format!(
+            "{}: ensemble of {n} members in {}{share} ({} to run on {jobs} thread{})",
+            R::NAME,
+            p.out.display(),
+            count(p, &runs),
+            if jobs == 1 { "" } else { "s" }
+        ));
+    }
+    let (total, done) = plans
+        .iter()
+        .fold((0, 0), |(t, d), p| (t + p.total, d + p.done));
+    opts.monitor.begin(total, done, Some(mine));
     let finished = AtomicUsize::new(mine - todo);
     opts.monitor.member_finished(mine - todo, mine);
     let member_opts = RunOptions {
@@ -516,30 +550,43 @@ fn execute<R: Recipe>(
         .build()
         .map_err(|e| SceneError::runtime(format!("cannot start {jobs} threads: {e}")))?;
     let wall0 = Instant::now();
-    let results: Vec<(u64, Outcome)> = pool.install(|| {
-        tasks
-            .into_par_iter()
-            .map(|(seed, task)| {
-                let dir = member_dir(out, seed);
-                if opts.pause.requested() && matches!(task, Task::Start(_) | Task::Resume) {
+    let mut heads = Vec::with_capacity(plans.len());
+    let mut work = Vec::new();
+    for (k, p) in plans.into_iter().enumerate() {
+        heads.push((p.out, p.plot));
+        work.extend(p.tasks.into_iter().map(move |(seed, task)| (k, seed, task)));
+    }
+    let results: Vec<(usize, u64, Outcome)> = pool.install(|| {
+        work.into_par_iter()
+            .map(|(k, seed, task)| {
+                let dir = member_dir(&heads[k].0, seed);
+                if opts.pause.requested() && runs(&task) {
                     // Not started: a later resume starts or resumes it as before.
-                    return (seed, Outcome::Skipped);
+                    return (k, seed, Outcome::Skipped);
                 }
                 let r = match task {
                     Task::Start(cfg) => R::launch(*cfg, &dir, &member_opts),
                     Task::Resume => R::relaunch(&dir, &member_opts),
-                    Task::Done => return (seed, Outcome::Ran(Ok(()))),
-                    Task::Other => return (seed, Outcome::Elsewhere),
+                    Task::Done => return (k, seed, Outcome::Ran(Ok(()))),
+                    Task::Other => return (k, seed, Outcome::Elsewhere),
                 };
-                let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                opts.monitor.member_finished(k, mine);
-                (seed, Outcome::Ran(r.map(|_| ())))
+                let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                opts.monitor.member_finished(n, mine);
+                (k, seed, Outcome::Ran(r.map(|_| ())))
             })
             .collect()
     });
     opts.monitor.end();
     let wall = wall0.elapsed().as_secs_f64();
-    report::<R>(out, results, jobs, wall, plot, opts)
+    let mut by_plan: Vec<Vec<(u64, Outcome)>> = heads.iter().map(|_| Vec::new()).collect();
+    for (k, seed, o) in results {
+        by_plan[k].push((seed, o));
+    }
+    heads
+        .iter()
+        .zip(by_plan)
+        .map(|((out, plot), results)| report::<R>(out, results, jobs, wall, *plot, opts))
+        .collect()
 }
 
 /// What an ensemble (or a resume) needs from a run's `summary.json` (the
@@ -847,6 +894,7 @@ fn report<R: Recipe>(
         jobs,
         wall,
         interrupted,
+        part: None,
     })
 }
 
