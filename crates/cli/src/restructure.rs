@@ -78,6 +78,18 @@ pub struct Args {
     /// Stop early once coordination number and 3D convexity are steady ([steady] section).
     #[arg(long)]
     pub until_steady: bool,
+    /// Run a study: the ensembles of several necking fractions as one job,
+    /// with its figure. `figure8`: 50 aggregates (--seeds to change) at 0, 70
+    /// and 100 % necks, each fraction with the settings chosen for it from
+    /// measured accuracy (docs/VALIDATION.md), summarised in study.csv,
+    /// study.json and figure8.png (the paper's Figure 8 a-d, with its values).
+    /// A [study] section of --config sets the fractions, seeds and settings.
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["necking", "seed", "resume", "member_of"])]
+    pub study: Option<String>,
+    /// With --study: the paper's dt (5e-15 s) and duration (5e-8 s) for every
+    /// member, without an early stop.
+    #[arg(long, requires = "study")]
+    pub paper_settings: bool,
     /// Flags every scene has.
     #[command(flatten)]
     pub run: RunArgs,
@@ -161,12 +173,128 @@ fn resolve_with_seed(args: &Args, base: &Config, seed: Option<u64>) -> Result<Co
         .map_err(|e| CliError::usage(format!("invalid configuration: {e}")))
 }
 
+/// `soot restructure --study NAME`: the study named, or the [study] of
+/// --config over it, its fractions and seeds from the reference file's
+/// study-level values where it has no [study]; the flags for everything else.
+fn study(
+    args: &Args,
+    name: &str,
+    common: &scene::Common,
+    opts: &scenes::RunOptions,
+) -> Result<(), CliError> {
+    let mut study = scenes::study::named(name)?;
+    let (base, extras) = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| CliError::usage(format!("cannot read {}: {e}", path.display())))?;
+            scenes::restructure::parse_toml(&text, path).map_err(CliError::usage)?
+        }
+        None => (Config::default(), FileExtras::default()),
+    };
+    match extras.study {
+        Some(table) => study = scenes::study::StudyCfg::from_table(table)?,
+        None => {
+            if let Some(f) = extras.necking_choices {
+                study.necking = f;
+            }
+            if let Some(k) = extras.ensemble {
+                study.seeds = format!("1-{k}");
+            }
+        }
+    }
+    if let Some(s) = &args.run.seeds {
+        study.seeds = s.clone();
+    }
+    study.paper_settings |= args.paper_settings;
+    let base = resolve_with_seed(args, &base, None)?;
+    if args.run.print_config {
+        print!("{}", toml_study(&study));
+        print!("{}", base.to_toml());
+        return Ok(());
+    }
+    let out = match common.out {
+        Some(d) => d.to_path_buf(),
+        None => scenes::files::new_numbered_dir(
+            std::path::Path::new("runs"),
+            &format!("study-{}", study.name),
+        )?,
+    };
+    let report = scenes::study::run(study, base, &out, common.jobs()?, opts)?;
+    print_study(&report)
+}
+
+/// The `[study]` section of `study`, as TOML.
+fn toml_study(study: &scenes::study::StudyCfg) -> String {
+    #[derive(serde::Serialize)]
+    struct Wrap<'a> {
+        study: &'a scenes::study::StudyCfg,
+    }
+    toml::to_string(&Wrap { study }).unwrap_or_default()
+}
+
+/// Print a study's outcome: each fraction's terminal values; failures and
+/// a pause as an ensemble's are.
+fn print_study(r: &scenes::study::StudyReport) -> Result<(), CliError> {
+    let show = |e: &scenes::ensemble::EnsembleReport, q: &str| {
+        e.statistic("final", q).map_or("-".to_string(), |s| {
+            if s.n >= 2 {
+                format!("{:.3} ± {:.3}", s.mean, s.ci95_half_width)
+            } else {
+                format!("{:.3}", s.mean)
+            }
+        })
+    };
+    println!(
+        "restructure: study in {} ({:.1} s)",
+        r.dir.display(),
+        r.wall
+    );
+    let mut failed = 0;
+    let mut paused = false;
+    for (f, e) in &r.fractions {
+        println!(
+            "  {} % necks: {} of {} complete; terminal coordination number {}, 3D convexity {}, 2D convexity {}",
+            f * 100.0,
+            e.complete,
+            e.members,
+            show(e, "coordination_number"),
+            show(e, "convexity_3d"),
+            show(e, "convexity_2d"),
+        );
+        failed += e.failures.len();
+        paused |= e.interrupted;
+    }
+    println!("wrote {} in {}", r.written.join(", "), r.dir.display());
+    if paused {
+        return Err(CliError::with_code(
+            format!(
+                "interrupted: continue with soot restructure --resume {}",
+                r.dir.display()
+            ),
+            crate::interrupt::EXIT_CODE,
+        ));
+    }
+    if failed > 0 {
+        return Err(CliError::runtime(format!(
+            "{failed} members failed (study.csv, and each fraction's ensemble.json, say which)"
+        )));
+    }
+    Ok(())
+}
+
 /// Run `soot restructure`.
 pub fn run(args: Args) -> Result<(), CliError> {
     let common = args.run.common();
     let opts = common.options("restructure")?;
     if let Some(dir) = &args.resume {
+        if scenes::study::is_study(dir) {
+            let report = scenes::study::resume(dir, common.jobs()?, &opts)?;
+            return print_study(&report);
+        }
         return scene::resume::<Restructure>(dir, args.run.print_config, &common, &opts);
+    }
+    if let Some(name) = &args.study {
+        return study(&args, name, &common, &opts);
     }
     let (base, extras) = read_config(&args)?;
     note_file_extras(&args, &extras);

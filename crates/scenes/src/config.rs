@@ -522,6 +522,8 @@ pub struct FileExtras {
     pub necking_choices: Option<Vec<f64>>,
     /// `restructuring.ensemble`: aggregates per necking fraction in the study.
     pub ensemble: Option<u64>,
+    /// A `[study]` table ([`crate::study`]), kept apart from the run's configuration.
+    pub study: Option<toml::Table>,
 }
 
 /// A scene's configuration parser (`parse_toml`): the text of the file at

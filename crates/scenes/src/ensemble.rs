@@ -445,6 +445,31 @@ pub fn start_part<R: Recipe>(
     jobs: usize,
     opts: &RunOptions,
 ) -> Result<EnsembleReport, SceneError> {
+    let mut reports = run_parts::<R>(vec![(out.to_path_buf(), members, part)], jobs, opts)?;
+    let mut report = reports.pop().expect("one part, one report");
+    report.part = Some(part);
+    Ok(report)
+}
+
+/// Run the parts `(directory, members, part)` of several ensembles on one
+/// pool of threads, each joined as [`start_part`] joins one.
+pub fn run_parts<R: Recipe>(
+    parts: Vec<(PathBuf, Vec<(u64, R::Config)>, Part)>,
+    jobs: usize,
+    opts: &RunOptions,
+) -> Result<Vec<EnsembleReport>, SceneError> {
+    let mut plans = Vec::with_capacity(parts.len());
+    for (out, members, part) in parts {
+        join::<R>(&members, &out)?;
+        plans.push(plan_continue::<R>(members, part, &out, opts, false)?);
+    }
+    execute::<R>(plans, jobs, opts)
+}
+
+/// Make `out` the ensemble of `members`, or check that it is: a directory
+/// holding a single run, or an ensemble of other seeds or settings, is
+/// refused (its members untouched).
+fn join<R: Recipe>(members: &[(u64, R::Config)], out: &Path) -> Result<(), SceneError> {
     if members.is_empty() {
         return Err(SceneError::input(
             "--seeds: an ensemble needs at least one seed",
@@ -461,34 +486,35 @@ pub fn start_part<R: Recipe>(
             out.display()
         )));
     }
-    let manifest = manifest_of::<R>(&members);
     let path = out.join(MANIFEST);
-    if path.is_file() {
-        let theirs = read_manifest::<R>(out)?;
-        let same_seeds =
-            theirs.len() == members.len() && theirs.iter().zip(&members).all(|(a, b)| a.0 == b.0);
-        if !same_seeds {
-            return Err(SceneError::input(format!(
-                "{}: holds an ensemble of other seeds ({} members; this one has {}): every process of a job array must be given the same --seeds",
-                out.display(),
-                theirs.len(),
-                members.len()
-            )));
-        }
-        if let Some(((seed, _), _)) = theirs.iter().zip(&members).find(|(a, b)| a.1 != b.1) {
-            return Err(SceneError::input(format!(
-                "{}: holds an ensemble of another configuration (seed {seed} differs): every process of a job array must be given the same settings",
-                out.display()
-            )));
-        }
-    } else {
-        let text = toml::to_string(&manifest).map_err(|e| SceneError::runtime(e.to_string()))?;
-        write_atomic(&path, text.as_bytes())?;
+    if !path.is_file() {
+        let text = toml::to_string(&manifest_of::<R>(members))
+            .map_err(|e| SceneError::runtime(e.to_string()))?;
+        return write_atomic(&path, text.as_bytes());
     }
-    let plan = plan_continue::<R>(members, part, out, opts, false)?;
-    let mut report = single(execute::<R>(vec![plan], jobs, opts)?)?;
-    report.part = Some(part);
-    Ok(report)
+    let theirs = read_manifest::<R>(out)?;
+    let same_seeds =
+        theirs.len() == members.len() && theirs.iter().zip(members).all(|(a, b)| a.0 == b.0);
+    if !same_seeds {
+        return Err(SceneError::input(format!(
+            "{}: holds an ensemble of other seeds ({} members; this one has {}): every process of a job array must be given the same --seeds",
+            out.display(),
+            theirs.len(),
+            members.len()
+        )));
+    }
+    if let Some(((seed, _), _)) = theirs.iter().zip(members).find(|(a, b)| a.1 != b.1) {
+        return Err(SceneError::input(format!(
+            "{}: holds an ensemble of another configuration (seed {seed} differs): every process of a job array must be given the same settings",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// The members (seed, resolved configuration) of the ensemble in `out`.
+pub fn manifest_members<R: Recipe>(out: &Path) -> Result<Vec<(u64, R::Config)>, SceneError> {
+    read_manifest::<R>(out)
 }
 
 /// Recompute the ensemble files of `out` from whatever members are

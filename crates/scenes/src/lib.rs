@@ -24,6 +24,7 @@ pub mod indent;
 pub mod output;
 pub mod restructure;
 pub mod runner;
+pub mod study;
 pub mod surfaces;
 
 pub use error::{Result, SceneError};

@@ -177,6 +177,12 @@ fn take_reference_items(t: &mut toml::Table) -> Result<FileExtras, String> {
         ],
         &mut x,
     );
+    if let Some(v) = t.remove("study") {
+        let toml::Value::Table(study) = v else {
+            return Err("study: must be a table ([study])".into());
+        };
+        x.study = Some(study);
+    }
     let Some(toml::Value::Table(r)) = t.get_mut("restructuring") else {
         return Ok(x);
     };
