@@ -451,10 +451,14 @@ pub fn start_part<R: Recipe>(
     Ok(report)
 }
 
-/// Run the parts `(directory, members, part)` of several ensembles on one
-/// pool of threads, each joined as [`start_part`] joins one.
+/// One ensemble's share to run: its directory, its members (seed,
+/// configuration) and this process's part of them.
+pub type EnsemblePart<C> = (PathBuf, Vec<(u64, C)>, Part);
+
+/// Run the parts of several ensembles on one pool of threads, each joined
+/// as [`start_part`] joins one.
 pub fn run_parts<R: Recipe>(
-    parts: Vec<(PathBuf, Vec<(u64, R::Config)>, Part)>,
+    parts: Vec<EnsemblePart<R::Config>>,
     jobs: usize,
     opts: &RunOptions,
 ) -> Result<Vec<EnsembleReport>, SceneError> {
