@@ -145,3 +145,84 @@ fn mismatched_tasks_are_refused_and_leave_the_members() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("not an ensemble"), "{}", stderr(&o));
 }
+
+/// The same for an indentation ensemble: two tasks over one deposited
+/// aggregate give the members of a one-machine run.
+#[test]
+fn indentation_tasks_make_the_one_machine_ensemble() {
+    let tmp = tempfile::tempdir().unwrap();
+    let raw = tmp.path().join("raw.csv");
+    ok(&soot(
+        &[
+            "generate",
+            "--n",
+            "12",
+            "--seed",
+            "1",
+            "--out",
+            raw.to_str().unwrap(),
+        ],
+        tmp.path(),
+    ));
+    // Lift it onto the plane z = 0.
+    let text = std::fs::read_to_string(&raw).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    let low = rows
+        .iter()
+        .map(|r| r[2] - r[3])
+        .fold(f64::INFINITY, f64::min);
+    let mut csv = String::from("x,y,z,r\n");
+    for r in &rows {
+        csv += &format!("{:e},{:e},{:e},{:e}\n", r[0], r[1], r[2] - low, r[3]);
+    }
+    let agg = tmp.path().join("resting.csv");
+    std::fs::write(&agg, csv).unwrap();
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "indent",
+            "--aggregate",
+            agg.to_str().unwrap(),
+            "--dt",
+            "2e-14",
+            "--duration",
+            "1e-10",
+            "--force-samples",
+            "10",
+            "--seeds",
+            "1-3",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let run = |a: Vec<String>| {
+        ok(&soot(
+            &a.iter().map(String::as_str).collect::<Vec<_>>(),
+            tmp.path(),
+        ))
+    };
+    let whole = tmp.path().join("whole");
+    run(args(&whole));
+    let split = tmp.path().join("split");
+    for k in ["1/2", "0/2"] {
+        let mut a = args(&split);
+        a.extend(["--member-of".to_string(), k.to_string()]);
+        run(a);
+    }
+    for seed in 1..=3 {
+        for f in ["force_curve.csv", "timeseries.csv", "final.csv"] {
+            let p = format!("seed-{seed}/{f}");
+            assert_eq!(
+                std::fs::read(split.join(&p)).unwrap(),
+                std::fs::read(whole.join(&p)).unwrap(),
+                "{p}"
+            );
+        }
+    }
+}
