@@ -315,6 +315,7 @@ impl Recipe for Deposit {
     const MAGIC: &'static [u8; 8] = b"SOOTDCK1";
     const FORCE_PARAMETERS: &'static str =
         "deposition.approach_velocity, vdw.hamaker_particle, substrate.hamaker, stiffnesses";
+    const SECTION: &'static str = "deposition";
     type Config = Config;
     type Row = Row;
     type State = State;

@@ -404,6 +404,7 @@ impl Recipe for Indent {
     const MAGIC: &'static [u8; 8] = b"SOOTICK1";
     const FORCE_PARAMETERS: &'static str =
         "tip.hamaker, tip.speed, vdw.hamaker_particle, substrate.hamaker, stiffnesses";
+    const SECTION: &'static str = "indentation";
     type Config = Config;
     type Row = Row;
     type State = State;

@@ -259,6 +259,7 @@ impl Recipe for Restructure {
     const MAGIC: &'static [u8; 8] = b"SOOTRCK2";
     const MAGIC_UNCHECKED: Option<&'static [u8; 8]> = Some(b"SOOTRCK1");
     const FORCE_PARAMETERS: &'static str = "capillary.psi, vdw.hamaker_particle, stiffnesses";
+    const SECTION: &'static str = "restructuring";
     type Config = Config;
     type Row = Row;
     type State = ();

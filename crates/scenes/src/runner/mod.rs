@@ -131,6 +131,8 @@ pub trait Recipe: Sized + Send + Sync + 'static {
     const MAGIC_UNCHECKED: Option<&'static [u8; 8]> = None;
     /// Force parameters to suspect when the guard stops a run stable by dt.
     const FORCE_PARAMETERS: &'static str;
+    /// The configuration section of its time step (`restructuring`, ...), in messages.
+    const SECTION: &'static str;
     /// The resolved configuration.
     type Config: SceneConfig;
     /// A row of `timeseries.csv`.

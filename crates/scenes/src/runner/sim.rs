@@ -577,14 +577,7 @@ pub(super) fn start<R: Recipe>(
     for n in &notes {
         say(opts, &format!("{}: {n}", R::NAME));
     }
-    check_dt(
-        &scene,
-        &p,
-        integ.as_ref(),
-        section::<R>(),
-        cfg.dt(),
-        opts.force,
-    )?;
+    check_dt(&scene, &p, integ.as_ref(), R::SECTION, cfg.dt(), opts.force)?;
     R::check_integrator(&cfg, integ.as_ref(), &scene, &p, opts.force)?;
     for n in R::notes(&cfg) {
         say(opts, &n);
@@ -647,16 +640,6 @@ pub(super) fn start<R: Recipe>(
         sim.snapshot()?;
     }
     drive(sim, opts)
-}
-
-/// The configuration section of the scene's time step (`restructuring`, ...).
-fn section<R: Recipe>() -> &'static str {
-    match R::NAME {
-        "restructure" => "restructuring",
-        "deposit" => "deposition",
-        "indent" => "indentation",
-        other => other,
-    }
 }
 
 /// The resolved configuration inside the checkpoint `ck` of the file `name`.
@@ -751,7 +734,7 @@ pub(super) fn resume<R: Recipe>(
         ),
     );
     let force = opts.force || ck.progress.forced;
-    check_dt(&scene, &p, integ.as_ref(), section::<R>(), cfg.dt(), force)?;
+    check_dt(&scene, &p, integ.as_ref(), R::SECTION, cfg.dt(), force)?;
     R::check_integrator(&cfg, integ.as_ref(), &scene, &p, force)?;
     for n in R::notes(&cfg) {
         say(opts, &n);
