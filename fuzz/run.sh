@@ -9,14 +9,15 @@ cd "$(dirname "$0")/.."
 target=$1
 seconds=${2:-600}
 shift $(($# < 2 ? $# : 2))
-data=crates/analysis/tests/data/fuzz
+source fuzz/targets.sh
 mkdir -p "fuzz/corpus/$target"
 dirs=("fuzz/corpus/$target")
 for d in seeds corpus regressions; do
     if [ -d "$data/$d/$target" ]; then dirs+=("$data/$d/$target"); fi
 done
-# Inputs of up to 4 KiB; a hang is 10 s on one input; one allocation of
-# 256 MB, or 2 GB resident, is excessive for such an input.
+# Inputs of up to max_len bytes (fuzz/targets.sh); a hang is 10 s on one
+# input; one allocation of 256 MB, or 2 GB resident, is excessive for such
+# an input.
 exec cargo +nightly fuzz run "$target" "${dirs[@]}" -- \
     -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=256 \
-    -max_len=4096 -print_final_stats=1 "$@"
+    -max_len="$max_len" -print_final_stats=1 "$@"
