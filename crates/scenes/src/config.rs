@@ -593,10 +593,62 @@ pub(crate) fn table_at<'a>(
     Ok(cur)
 }
 
+/// `text` as one line: its lines, trimmed, joined by "; ".
+pub(crate) fn one_line(text: &str) -> String {
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    lines.join("; ")
+}
+
+/// Most characters of a line quoted in a TOML error.
+const QUOTED: usize = 60;
+
+/// A TOML error on one line, and where it is in `text` (its line and
+/// column, from 1, in characters), when it has a place there. The error's
+/// own text (`Display`) shows the line under a caret, on several lines;
+/// here the message quotes the line, where the key often is alone:
+/// ``invalid type: string "strong", expected f64 (in `psi = "strong"`)``.
+pub(crate) fn toml_error(e: &toml::de::Error, text: &str) -> (Option<(usize, usize)>, String) {
+    let Some(span) = e.span() else {
+        return (None, one_line(&e.to_string()));
+    };
+    let at = span.start.min(text.len());
+    // The span's start is on a character boundary, but keep to one anyway.
+    let at = (0..=at)
+        .rev()
+        .find(|&k| text.is_char_boundary(k))
+        .unwrap_or(0);
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |k| k + 1);
+    let column = before[start..].chars().count() + 1;
+    let whole = text[start..].lines().next().unwrap_or("").trim();
+    // Control characters (a carriage return) would break the line too.
+    let mut quoted: String = whole
+        .chars()
+        .take(QUOTED)
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect();
+    if whole.chars().nth(QUOTED).is_some() {
+        quoted.push_str("...");
+    }
+    let message = one_line(e.message());
+    let message = if quoted.is_empty() {
+        message
+    } else {
+        format!("{message} (in `{quoted}`)")
+    };
+    (Some((line, column)), message)
+}
+
 /// Parse the TOML `text` of the file `path` into `C` after `prepare` has
-/// taken the reference file's other items out of its table. Errors name
-/// the file, the line and the key; without reference items the text itself
-/// is parsed, whose errors carry lines and columns. A relative aggregate
+/// taken the reference file's other items out of its table. Errors are one
+/// line and name the file, and the key; without reference items the text
+/// itself is parsed, whose errors carry lines and columns
+/// (`PATH:LINE:COLUMN: invalid configuration: ...`). A relative aggregate
 /// path in the file is made relative to the file (`aggregate` returns the
 /// configuration's aggregate source).
 pub(crate) fn parse_file<C: serde::de::DeserializeOwned>(
@@ -605,22 +657,24 @@ pub(crate) fn parse_file<C: serde::de::DeserializeOwned>(
     prepare: impl FnOnce(&mut toml::Table) -> Result<FileExtras, String>,
     aggregate: impl FnOnce(&mut C) -> Option<&mut AggregateSource>,
 ) -> Result<(C, FileExtras), String> {
-    let bad = |e: &dyn std::fmt::Display| {
-        format!(
-            "{}: invalid configuration: {}",
-            path.display(),
-            e.to_string().trim_end()
-        )
+    let bad = |e: &str| format!("{}: invalid configuration: {}", path.display(), one_line(e));
+    let bad_toml = |e: toml::de::Error| match toml_error(&e, text) {
+        (Some((line, column)), m) => format!(
+            "{}:{line}:{column}: invalid configuration: {m}",
+            path.display()
+        ),
+        (None, m) => bad(&m),
     };
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| bad(&e))?;
+    let mut table: toml::Table = toml::from_str(text).map_err(bad_toml)?;
     let original = table.clone();
     let extras = prepare(&mut table).map_err(|e| bad(&e))?;
     let mut cfg: C = if table != original {
+        // A table has no places in the text: the message names the key.
         toml::Value::Table(table)
             .try_into()
-            .map_err(|e: toml::de::Error| bad(&e.to_string().replace('\n', " ")))?
+            .map_err(|e: toml::de::Error| bad(&e.to_string()))?
     } else {
-        toml::from_str(text).map_err(|e| bad(&e))?
+        toml::from_str(text).map_err(bad_toml)?
     };
     if let Some(a) = aggregate(&mut cfg) {
         if let Some(f) = &a.file {

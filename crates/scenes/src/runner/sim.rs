@@ -665,8 +665,10 @@ pub(super) fn checkpoint_config<R: Recipe>(
     name: &Path,
 ) -> Result<R::Config, SceneError> {
     let cfg: R::Config = toml::from_str(&ck.config_toml).map_err(|e| {
+        let (at, m) = crate::config::toml_error(&e, &ck.config_toml);
+        let at = at.map_or(String::new(), |(l, c)| format!("line {l}, column {c}: "));
         SceneError::input(format!(
-            "{}: configuration inside the checkpoint is invalid: {e}",
+            "{}: configuration inside the checkpoint is invalid: {at}{m}",
             name.display()
         ))
     })?;

@@ -1,0 +1,168 @@
+//! The inputs of the fuzz targets `config_toml` and `checkpoint_decode` on
+//! the stable toolchain (docs/fuzzing.md).
+//!
+//! `tests/data/fuzz/` holds, per target, the seeds (the reference parameter
+//! file, `--print-config` outputs and small hand-made files; checkpoints of
+//! tiny runs of each scene, as files and as payloads), the minimized corpus
+//! (`cargo fuzz cmin`) and the inputs that found a bug (`regressions/`).
+//! Every one goes through the very checks the fuzzer ran
+//! (`fuzz/src/config.rs` and `fuzz/src/checkpoint.rs`, included below); each
+//! input that found a bug also gets the error it must now give.
+
+#[path = "../../../fuzz/src/checkpoint.rs"]
+#[allow(dead_code)]
+mod checkpoint_harness;
+#[path = "../../../fuzz/src/config.rs"]
+#[allow(dead_code)]
+mod config_harness;
+
+use scenes::deposit::Deposit;
+use scenes::indent::Indent;
+use scenes::restructure::Restructure;
+use scenes::runner::Recipe;
+use std::path::{Path, PathBuf};
+
+/// The fuzzers' largest input of these targets (`max_len` in
+/// fuzz/targets.sh): it bounds the work of each check.
+const MAX_LEN: usize = 8192;
+
+fn data(kind: &str, target: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fuzz")
+        .join(kind)
+        .join(target)
+}
+
+fn files(kind: &str, target: &str) -> Vec<PathBuf> {
+    let Ok(dir) = std::fs::read_dir(data(kind, target)) else {
+        return Vec::new();
+    };
+    let mut v: Vec<PathBuf> = dir.map(|e| e.unwrap().path()).collect();
+    v.sort();
+    v
+}
+
+/// Every committed input of `target` through `check` (which panics, with
+/// the input's name, when a property fails); how many there were.
+fn run_all(target: &str, check: fn(&[u8])) -> usize {
+    let mut n = 0;
+    for kind in ["seeds", "corpus", "regressions"] {
+        for f in files(kind, target) {
+            let bytes = std::fs::read(&f).unwrap();
+            assert!(
+                bytes.len() <= MAX_LEN,
+                "{}: {} bytes",
+                f.display(),
+                bytes.len()
+            );
+            std::panic::catch_unwind(|| check(&bytes))
+                .unwrap_or_else(|_| panic!("{} fails the fuzz checks", f.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 3, "{target}: only {n} inputs");
+    n
+}
+
+#[test]
+fn every_committed_configuration_passes_the_fuzz_checks() {
+    let n = run_all("config_toml", config_harness::check);
+    eprintln!("{n} configurations checked");
+}
+
+#[test]
+fn every_committed_checkpoint_input_passes_the_fuzz_checks() {
+    let n = run_all("checkpoint_decode", checkpoint_harness::check);
+    eprintln!("{n} checkpoint inputs checked");
+}
+
+/// The seeds are real checkpoints of each scene: each decodes and passes
+/// the checks as a file and as a sealed payload, so that the decoder's
+/// limit refuses none of them.
+#[test]
+fn the_real_checkpoints_decode_and_pass_the_checks() {
+    let mut n = 0;
+    for f in files("seeds", "checkpoint_decode") {
+        let bytes = std::fs::read(&f).unwrap();
+        let name = f.file_name().unwrap().to_str().unwrap();
+        let r = if name.ends_with(".payload") {
+            checkpoint_harness::check_payload(&bytes).unwrap()
+        } else if bytes.starts_with(b"SOOTRCK") {
+            // Version 2, or the unchecked version 1.
+            checkpoint_harness::check_file::<Restructure>(&bytes)
+        } else if bytes.starts_with(Deposit::MAGIC) {
+            checkpoint_harness::check_file::<Deposit>(&bytes)
+        } else {
+            checkpoint_harness::check_file::<Indent>(&bytes)
+        };
+        r.unwrap_or_else(|e| panic!("{name}: {e}"));
+        n += 1;
+    }
+    assert!(n >= 12, "{n} seeds");
+}
+
+/// The regression input `regressions/TARGET/NAME`.
+fn regression(target: &str, name: &str) -> Vec<u8> {
+    std::fs::read(data("regressions", target).join(name)).unwrap()
+}
+
+/// What the checkpoint checks make of the regression payload `name`.
+fn checkpoint_error(name: &str) -> String {
+    let bytes = regression("checkpoint_decode", name);
+    checkpoint_harness::check_payload(&bytes)
+        .unwrap()
+        .unwrap_err()
+}
+
+/// A TOML error was printed on several lines (the line of the file under a
+/// caret); it is one line now that names the file, the line and the column.
+/// The fuzzer's first input (a hand-made seed) found it.
+#[test]
+fn a_toml_error_is_one_line_with_its_place() {
+    let text = regression("config_toml", "parse_error_on_one_line");
+    let text = std::str::from_utf8(&text).unwrap();
+    let path = Path::new(config_harness::PATH);
+    let e = scenes::restructure::parse_toml(text, path).unwrap_err();
+    assert_eq!(
+        e,
+        "runs/fuzz.toml:1:15: invalid configuration: invalid table header; expected `.`, `]` \
+         (in `[restructuring`)"
+    );
+    assert_eq!(scenes::deposit::parse_toml(text, path).unwrap_err(), e);
+    assert_eq!(scenes::indent::parse_toml(text, path).unwrap_err(), e);
+    // An unknown key keeps its place, and a key of a reference section
+    // (the table is rewritten: no place) its name.
+    let e = scenes::restructure::parse_toml("[restructuring]\ndtt = 1e-15\n", path).unwrap_err();
+    assert!(
+        e.starts_with("runs/fuzz.toml:2:1: invalid configuration: unknown field `dtt`")
+            && e.ends_with(" (in `dtt = 1e-15`)"),
+        "{e}"
+    );
+    // A type error names the key only in the quoted line; a long line is cut.
+    let e = scenes::restructure::parse_toml("[capillary]\npsi = \"strong\"\n", path).unwrap_err();
+    assert_eq!(
+        e,
+        "runs/fuzz.toml:2:7: invalid configuration: invalid type: string \"strong\", \
+         expected f64 (in `psi = \"strong\"`)"
+    );
+    let long = format!("[capillary]\r\npsi = \"{}\"\r\n", "x".repeat(100));
+    let e = scenes::restructure::parse_toml(&long, path).unwrap_err();
+    assert!(
+        e.ends_with(&format!("(in `psi = \"{}...`)", "x".repeat(53))),
+        "{e}"
+    );
+    let e =
+        scenes::deposit::parse_toml("[deposition]\nsubstrate_z = 0\nddt = 1\n", path).unwrap_err();
+    assert!(
+        e.starts_with("runs/fuzz.toml: invalid configuration: unknown field `ddt`")
+            && e.ends_with("; in `deposition`"),
+        "{e}"
+    );
+    // And so inside a checkpoint, whose line is one of its configuration.
+    let e = checkpoint_error("config_parse_error_on_one_line");
+    assert_eq!(
+        e,
+        "run/checkpoint.bin: configuration inside the checkpoint is invalid: line 1, column 16: \
+         invalid table header; expected `.`, `]` (in `[restructuring`)"
+    );
+}
