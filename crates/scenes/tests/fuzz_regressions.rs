@@ -19,6 +19,7 @@ mod config_harness;
 use scenes::deposit::Deposit;
 use scenes::indent::Indent;
 use scenes::restructure::Restructure;
+use scenes::runner::checkpoint::{decode, encode};
 use scenes::runner::Recipe;
 use std::path::{Path, PathBuf};
 
@@ -165,4 +166,46 @@ fn a_toml_error_is_one_line_with_its_place() {
         "run/checkpoint.bin: configuration inside the checkpoint is invalid: line 1, column 16: \
          invalid table header; expected `.`, `]` (in `[restructuring`)"
     );
+}
+
+/// A length prefix beyond the payload made bincode allocate that many bytes
+/// before reading them: 2^64 - 1 overflowed the capacity (a panic), 4 GiB
+/// was allocated, and the fuzzer's input, a mutation of an indentation's
+/// checkpoint, asked for 727 MB. The decoder's limit follows the payload's
+/// size now and refuses the length first.
+#[test]
+fn a_length_beyond_the_payload_is_refused_before_it_is_allocated() {
+    for (name, n) in [
+        ("string_length_beyond_the_file", 9),
+        ("string_length_of_4_gib", 9),
+        ("string_length_beyond_the_file.as_found", 3759),
+    ] {
+        assert_eq!(
+            checkpoint_error(name),
+            format!(
+                "run/checkpoint.bin: corrupt checkpoint: it declares more data than its {n} bytes hold"
+            ),
+            "{name}"
+        );
+    }
+}
+
+/// The decoder's limit refuses no real payload: it is 8 times the payload
+/// at least, and a payload claims no more (the largest ratio is a one-byte
+/// varint read as a u64). Encoded state of every kind, at the sizes of a
+/// large run, decodes.
+#[test]
+fn the_decoder_limit_admits_checkpoints_of_any_size() {
+    let seed =
+        std::fs::read(data("seeds", "checkpoint_decode").join("restructure_n10.bin")).unwrap();
+    let path = Path::new(checkpoint_harness::PATH);
+    let mut ck = decode::<Restructure>(&seed, path).unwrap();
+    // A million time-series rows of small integers (mostly one-byte
+    // varints), well past the 1-MiB class of the limit.
+    let row = ck.progress.rows[0];
+    ck.progress.rows = vec![row; 1_000_000];
+    let bytes = encode::<Restructure>(&ck).unwrap();
+    assert!(bytes.len() > 1 << 24, "{}", bytes.len());
+    let back = decode::<Restructure>(&bytes, path).unwrap();
+    assert_eq!(back.progress.rows.len(), 1_000_000);
 }

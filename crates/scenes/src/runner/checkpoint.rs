@@ -87,6 +87,34 @@ pub fn seal<R: Recipe>(payload: &[u8]) -> Vec<u8> {
     out
 }
 
+/// Decode the bincode `payload` within a memory budget that follows its
+/// size. bincode allocates a string (or byte vector) of the length its
+/// prefix says before it reads the bytes, so that a forged length of a few
+/// bytes asked for gigabytes (or overflowed the capacity: a panic); with a
+/// limit it counts what each value claims and refuses a claim beyond it
+/// first. A value never claims more than 8 bytes per byte it is read from
+/// (a one-byte varint decodes to a `u64`), so no payload is refused by a
+/// limit of 8 times its size: the limit is the first of 1 MiB, 16 MiB, ...,
+/// 1 TiB above that, and what a payload of `n` bytes can make the decoder
+/// allocate is at most 128 n (1 MiB for the smallest).
+fn decode_payload<R: Recipe>(
+    payload: &[u8],
+) -> Result<(Checkpoint<R>, usize), bincode::error::DecodeError> {
+    let claim = payload.len().saturating_mul(8);
+    macro_rules! within {
+        ($($limit:expr),*) => {
+            $(
+                if claim <= $limit {
+                    let config = bincode::config::standard().with_limit::<{ $limit }>();
+                    return bincode::serde::decode_from_slice(payload, config);
+                }
+            )*
+        };
+    }
+    within!(1 << 20, 1 << 24, 1 << 28, 1 << 32, 1 << 36, 1 << 40);
+    Err(bincode::error::DecodeError::LimitExceeded)
+}
+
 /// Decode a checkpoint; `name` is used in errors.
 pub fn decode<R: Recipe>(bytes: &[u8], name: &Path) -> Result<Checkpoint<R>, String> {
     let head = bytes.get(..R::MAGIC.len());
@@ -115,13 +143,17 @@ pub fn decode<R: Recipe>(bytes: &[u8], name: &Path) -> Result<Checkpoint<R>, Str
             R::NAME
         ));
     };
-    let (ck, used): (Checkpoint<R>, usize) =
-        bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| {
-            format!(
-                "{}: corrupt or incompatible checkpoint: {e}",
-                name.display()
-            )
-        })?;
+    let (ck, used): (Checkpoint<R>, usize) = decode_payload(payload).map_err(|e| match e {
+        bincode::error::DecodeError::LimitExceeded => format!(
+            "{}: corrupt checkpoint: it declares more data than its {} bytes hold",
+            name.display(),
+            payload.len()
+        ),
+        e => format!(
+            "{}: corrupt or incompatible checkpoint: {e}",
+            name.display()
+        ),
+    })?;
     if used != payload.len() {
         return Err(format!(
             "{}: corrupt checkpoint ({} trailing bytes)",
