@@ -161,6 +161,27 @@ impl NeighborCfg {
     }
 }
 
+impl NeighborCfg {
+    /// The scene of `models` over `p` with `bonds` and this list; an error
+    /// names the list's key where it is about the list.
+    pub fn scene(
+        &self,
+        models: Vec<Box<dyn dem_core::PairModel>>,
+        bonds: dem_core::BondList,
+        p: &dem_core::Particles,
+    ) -> Result<dem_core::Scene, crate::SceneError> {
+        dem_core::Scene::new(models, bonds, self.verlet_radius, self.update_period, p).map_err(
+            |e| {
+                let key = match e {
+                    dem_core::CoreError::BadBond { .. } => "",
+                    _ => " (neighbor_list.verlet_radius)",
+                };
+                crate::SceneError::input(format!("cannot build the scene: {e}{key}"))
+            },
+        )
+    }
+}
+
 impl Default for NeighborCfg {
     /// The restructuring scene's (paper: 70 nm).
     fn default() -> Self {

@@ -20,7 +20,7 @@ use scenes::deposit::Deposit;
 use scenes::indent::Indent;
 use scenes::restructure::Restructure;
 use scenes::runner::checkpoint::{decode, encode};
-use scenes::runner::Recipe;
+use scenes::runner::{check_checkpoint, Recipe};
 use std::path::{Path, PathBuf};
 
 /// The fuzzers' largest input of these targets (`max_len` in
@@ -188,6 +188,42 @@ fn a_length_beyond_the_payload_is_refused_before_it_is_allocated() {
             "{name}"
         );
     }
+}
+
+/// A checkpoint whose configuration passes `resolve` but holds a value its
+/// models refuse (`vdw.h0 = 0`: `resolve` asks for >= 0, the van der Waals
+/// model for > 0) was refused without the file's name; the fuzzer found it
+/// by changing one digit of an indentation's configuration.
+#[test]
+fn a_scene_that_cannot_be_rebuilt_is_refused_with_the_file_name() {
+    let expected = "run/checkpoint.bin: cannot rebuild the checkpoint's scene: \
+                    invalid parameter vdw.h0 = 0: must be > 0";
+    assert_eq!(checkpoint_error("model_refuses_a_resolved_value"), expected);
+    assert_eq!(
+        checkpoint_error("model_refuses_a_resolved_value.as_found"),
+        expected
+    );
+}
+
+/// A bond to a particle the checkpoint does not have was refused with a
+/// message that blamed the Verlet radius (every error of the scene's
+/// construction did); found by review of the fuzzer's messages.
+#[test]
+fn a_bond_to_a_missing_particle_is_not_blamed_on_the_verlet_radius() {
+    let seed =
+        std::fs::read(data("seeds", "checkpoint_decode").join("restructure_n6_necks.bin")).unwrap();
+    let path = Path::new(checkpoint_harness::PATH);
+    let mut ck = decode::<Restructure>(&seed, path).unwrap();
+    assert!(!ck.scene.bonds.is_empty());
+    ck.scene.bonds.pairs[0] = [0, 99];
+    let bytes = encode::<Restructure>(&ck).unwrap();
+    let ck = decode::<Restructure>(&bytes, path).unwrap();
+    let e = check_checkpoint::<Restructure>(&ck, path).unwrap_err();
+    assert_eq!(
+        e.message(),
+        "run/checkpoint.bin: cannot rebuild the checkpoint's scene: cannot build the scene: \
+         bond 0 (0, 99) is invalid: refers to a missing particle or to itself"
+    );
 }
 
 /// The decoder's limit refuses no real payload: it is 8 times the payload

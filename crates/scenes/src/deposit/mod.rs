@@ -170,12 +170,7 @@ pub(crate) fn afm_scene(
     walls: dem_core::walls::Walls,
     p: &Particles,
 ) -> Result<Scene, SceneError> {
-    let mut scene =
-        Scene::new(models, bonds, nl.verlet_radius, nl.update_period, p).map_err(|e| {
-            SceneError::input(format!(
-                "cannot build the scene: {e} (neighbor_list.verlet_radius)"
-            ))
-        })?;
+    let mut scene = nl.scene(models, bonds, p)?;
     scene
         .set_walls(walls)
         .map_err(|e| SceneError::input(format!("cannot place the walls: {e}")))?;

@@ -125,18 +125,7 @@ const SLOW_MODELS: [&str; 2] = ["vdw", "capillary"];
 
 fn build_scene(cfg: &Config, bonds: BondList, p: &Particles) -> Result<Scene, SceneError> {
     let models = build_models(cfg, !bonds.is_empty())?;
-    let mut scene = Scene::new(
-        models,
-        bonds,
-        cfg.neighbor_list.verlet_radius,
-        cfg.neighbor_list.update_period,
-        p,
-    )
-    .map_err(|e| {
-        SceneError::input(format!(
-            "cannot build the scene: {e} (neighbor_list.verlet_radius)"
-        ))
-    })?;
+    let mut scene = cfg.neighbor_list.scene(models, bonds, p)?;
     if cfg.restructuring.slow_every > 1 {
         let present: Vec<&str> = SLOW_MODELS
             .into_iter()

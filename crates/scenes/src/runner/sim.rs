@@ -691,7 +691,15 @@ pub(super) fn restored_scene<R: Recipe>(
     // The bounds a file's aggregate must meet (a forged or damaged state
     // with a stray coordinate would otherwise run, or stall the analysis).
     analysis::io::check_spread(&p.pos, &p.radius).map_err(|(_, e)| damaged(e.to_string()))?;
-    let mut scene = R::rebuild(cfg, p, ck.scene.bonds.clone(), &ck.state)?;
+    // From the configuration (the models check what `resolve` leaves to
+    // them) and the saved bonds and scene state (a tip's facets): say whose.
+    let mut scene = R::rebuild(cfg, p, ck.scene.bonds.clone(), &ck.state).map_err(|e| {
+        SceneError::input(format!(
+            "{}: cannot rebuild the checkpoint's scene: {}",
+            name.display(),
+            e.message()
+        ))
+    })?;
     scene
         .restore(ck.scene.clone(), p)
         .map_err(|e| damaged(e.to_string()))?;
