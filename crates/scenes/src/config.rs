@@ -90,10 +90,16 @@ impl AggregateSource {
         }
     }
 
-    /// Checks of a generated aggregate's size (the generator checks df and kf itself, naming them).
+    /// Checks of a generated aggregate's size (the generator checks df and
+    /// kf itself, naming them), and that the file's path and the size print
+    /// as TOML.
     pub fn check(&self) -> Result<(), String> {
         if self.file.is_none() && self.n < 1 {
             return Err("aggregate.n = 0: must be at least 1".into());
+        }
+        check_integer("aggregate.n", self.n as u64)?;
+        if let Some(f) = &self.file {
+            check_path("aggregate.file", f)?;
         }
         Ok(())
     }
@@ -311,6 +317,7 @@ impl GuardCfg {
         if self.every == 0 {
             return Err("guard.every = 0: must be at least 1".into());
         }
+        check_integer("guard.every", self.every)?;
         positive("guard.max_speed", self.max_speed)?;
         positive("guard.max_overlap", self.max_overlap)
     }
@@ -342,12 +349,14 @@ impl Default for OutputCfg {
 }
 
 impl OutputCfg {
-    /// At least one sample interval.
+    /// At least one sample interval; counts that print as TOML.
     pub fn check(&self) -> Result<(), String> {
         if self.samples == 0 {
             return Err("output.samples = 0: must be at least 1".into());
         }
-        Ok(())
+        check_integer("output.samples", self.samples)?;
+        check_integer("output.vtk_every", self.vtk_every)?;
+        check_integer("output.checkpoint_every", self.checkpoint_every)
     }
 }
 
@@ -496,10 +505,28 @@ pub fn total_steps(duration: f64, dt: f64) -> u64 {
 
 /// A seed that TOML can hold (a signed 64-bit integer).
 pub fn check_seed(name: &str, v: u64) -> Result<(), String> {
+    check_integer(name, v)
+}
+
+/// A count that TOML can hold (a signed 64-bit integer): a configuration
+/// that `resolve` accepts prints as TOML (`config.toml`, `--print-config`),
+/// and a flag may give any `u64`.
+pub fn check_integer(name: &str, v: u64) -> Result<(), String> {
     if v > i64::MAX as u64 {
         return Err(format!(
             "{name} = {v}: must be at most {} (TOML integers are signed 64-bit)",
             i64::MAX
+        ));
+    }
+    Ok(())
+}
+
+/// A path that TOML can hold (UTF-8), for the same reason.
+pub fn check_path(name: &str, path: &Path) -> Result<(), String> {
+    if path.to_str().is_none() {
+        return Err(format!(
+            "{name} = {}: not UTF-8, which a configuration file (TOML) cannot hold",
+            path.display()
         ));
     }
     Ok(())

@@ -245,3 +245,62 @@ fn the_decoder_limit_admits_checkpoints_of_any_size() {
     let back = decode::<Restructure>(&bytes, path).unwrap();
     assert_eq!(back.progress.rows.len(), 1_000_000);
 }
+
+/// A configuration that `resolve` accepts must print as TOML (its
+/// `config.toml`, `--print-config`, the checkpoint's copy), which the
+/// round trip of `config_toml` checks. TOML holds no integer above
+/// `i64::MAX` and no path that is not UTF-8, and a flag may give either:
+/// `soot restructure --samples 18446744073709551615 --print-config` and
+/// `--aggregate` of a non-UTF-8 name panicked in `to_toml`. Found by review
+/// of that property (a TOML file cannot give them); `resolve` names them now.
+#[test]
+fn resolve_refuses_what_toml_cannot_print() {
+    use std::os::unix::ffi::OsStrExt;
+    let bad = PathBuf::from(std::ffi::OsStr::from_bytes(b"/tmp/\xff.csv"));
+    let big = i64::MAX as u64 + 1;
+    let limit = "must be at most 9223372036854775807 (TOML integers are signed 64-bit)";
+    let mut c = scenes::restructure::Config::default();
+    c.output.samples = u64::MAX;
+    let e = c.resolve().unwrap_err();
+    assert_eq!(e, format!("output.samples = {}: {limit}", u64::MAX));
+    let mut c = scenes::restructure::Config::default();
+    c.guard.every = big;
+    assert!(c.resolve().unwrap_err().starts_with("guard.every = "));
+    let mut c = scenes::deposit::Config::default();
+    c.output.checkpoint_every = big;
+    assert!(c
+        .resolve()
+        .unwrap_err()
+        .starts_with("output.checkpoint_every = "));
+    let mut c = scenes::deposit::Config::default();
+    c.aggregate.file = Some(bad.clone());
+    assert_eq!(
+        c.resolve().unwrap_err(),
+        "aggregate.file = /tmp/\u{fffd}.csv: not UTF-8, which a configuration file (TOML) cannot hold"
+    );
+    let mut c = scenes::indent::Config::default();
+    c.indentation.force_samples = u64::MAX;
+    assert!(c
+        .resolve()
+        .unwrap_err()
+        .starts_with("indentation.force_samples = "));
+    let mut c = scenes::indent::Config::default();
+    c.indentation.deposited = Some(bad);
+    assert!(c
+        .resolve()
+        .unwrap_err()
+        .starts_with("indentation.deposited = "));
+    let mut c = scenes::indent::Config::default();
+    c.indentation.tip_particle = Some(usize::MAX);
+    c.aggregate.file = Some("a.csv".into());
+    assert!(c
+        .resolve()
+        .unwrap_err()
+        .starts_with("indentation.tip_particle = "));
+    // The largest that TOML holds prints and reads back.
+    let mut c = scenes::restructure::Config::default();
+    c.output.vtk_every = i64::MAX as u64;
+    let c = c.resolve().unwrap();
+    let back: scenes::restructure::Config = toml::from_str(&c.to_toml()).unwrap();
+    assert_eq!(back, c);
+}

@@ -6,9 +6,9 @@
 //! deposited aggregate is given.
 
 use crate::config::{
-    check_fraction, check_seed, check_time, move_keys, nonneg, parse_file, positive,
-    take_other_scenes, AggregateSource, AnalysisCfg, BondCfg, FileExtras, GuardCfg, NeighborCfg,
-    OutputCfg, ParticleCfg, TimeStep,
+    check_fraction, check_integer, check_path, check_seed, check_time, move_keys, nonneg,
+    parse_file, positive, take_other_scenes, AggregateSource, AnalysisCfg, BondCfg, FileExtras,
+    GuardCfg, NeighborCfg, OutputCfg, ParticleCfg, TimeStep,
 };
 use crate::deposit::{self, afm_neighbor_list, AnchoredCfg, Deposition, IntegratorCfg, AFM_DT};
 use crate::surfaces::{SubstrateCfg, TipCfg};
@@ -281,6 +281,13 @@ impl Config {
         positive("indentation.transfer_omega0", d.transfer_omega0)?;
         if d.force_samples == 0 {
             return Err("indentation.force_samples = 0: must be at least 1".into());
+        }
+        check_integer("indentation.force_samples", d.force_samples)?;
+        if let Some(i) = d.tip_particle {
+            check_integer("indentation.tip_particle", i as u64)?;
+        }
+        if let Some(dir) = &d.deposited {
+            check_path("indentation.deposited", dir)?;
         }
         check_fraction("indentation.peak_drop", d.peak_drop)?;
         check_fraction("indentation.load_threshold", d.load_threshold)?;
