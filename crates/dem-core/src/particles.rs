@@ -197,8 +197,8 @@ impl Particles {
 
     /// Check a state that did not come from [`Particles::new`] (a
     /// checkpoint): one entry per particle in every array (orientations: one
-    /// or none), finite positions, velocities and spins, finite positive
-    /// radii, masses and inertias.
+    /// or none), finite positions, velocities, spins, forces, torques and
+    /// orientations, finite positive radii, masses and inertias.
     pub fn check(&self) -> Result<(), CoreError> {
         let n = self.pos.len();
         let lens = [
@@ -230,7 +230,14 @@ impl Particles {
             });
         }
         check_geometry(&self.pos, &self.radius)?;
-        let vectors = [("velocity", &self.vel), ("angular velocity", &self.omega)];
+        // Forces and torques too: a step starts from them when the state
+        // says they are valid, and a non-finite one stops the run at once.
+        let vectors = [
+            ("velocity", &self.vel),
+            ("angular velocity", &self.omega),
+            ("force", &self.force),
+            ("torque", &self.torque),
+        ];
         for (quantity, v) in vectors {
             for (index, x) in v.iter().enumerate() {
                 if let Some(&value) = x.iter().find(|c| !c.is_finite()) {
@@ -241,6 +248,16 @@ impl Particles {
                         reason: "not finite",
                     });
                 }
+            }
+        }
+        for (index, q) in self.orient.iter().enumerate() {
+            if let Some(&value) = q.as_ref().coords.iter().find(|c| !c.is_finite()) {
+                return Err(CoreError::BadParticle {
+                    index,
+                    quantity: "orientation",
+                    value,
+                    reason: "not finite",
+                });
             }
         }
         let scalars = [
@@ -379,6 +396,22 @@ mod tests {
                 ..
             })
         ));
+        for quantity in ["force", "torque", "orientation"] {
+            let mut q = p.clone();
+            match quantity {
+                "force" => q.force[2].x = f64::INFINITY,
+                "torque" => q.torque[2].z = f64::NAN,
+                _ => {
+                    q.orient[2] =
+                        UnitQuaternion::new_unchecked(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0))
+                }
+            }
+            let e = q.check().unwrap_err();
+            assert!(
+                matches!(e, CoreError::BadParticle { index: 2, quantity: got, .. } if got == quantity),
+                "{e}"
+            );
+        }
         let mut q = p.clone();
         q.inertia[2] = 0.0;
         assert!(matches!(

@@ -304,3 +304,28 @@ fn resolve_refuses_what_toml_cannot_print() {
     let back: scenes::restructure::Config = toml::from_str(&c.to_toml()).unwrap();
     assert_eq!(back, c);
 }
+
+/// A checkpoint whose forces (or torques, or orientations) were not finite
+/// passed the checks: a resumed run starts its first step from the saved
+/// forces, so it stopped at once with the guard blaming the time step (and
+/// an orientation fed NaN to the VTK snapshots). Found by review of what
+/// `Particles::check` leaves out; such a state is damaged now.
+#[test]
+fn a_checkpoint_with_a_non_finite_force_is_damaged() {
+    let seed = std::fs::read(data("seeds", "checkpoint_decode").join("deposit_n4.bin")).unwrap();
+    let path = Path::new(checkpoint_harness::PATH);
+    let ck = decode::<Deposit>(&seed, path).unwrap();
+    check_checkpoint::<Deposit>(&ck, path).unwrap();
+    let mut bad = ck.clone();
+    bad.particles.force[3].z = f64::NAN;
+    assert!(bad.scene.forces_valid);
+    let e = check_checkpoint::<Deposit>(&bad, path).unwrap_err();
+    assert_eq!(
+        e.message(),
+        "run/checkpoint.bin: damaged checkpoint: particle 3: force = NaN is invalid (not finite)"
+    );
+    let mut bad = ck;
+    bad.particles.torque[1].x = f64::INFINITY;
+    let e = check_checkpoint::<Deposit>(&bad, path).unwrap_err();
+    assert!(e.message().contains("particle 1: torque = inf"), "{e}");
+}
