@@ -111,8 +111,24 @@ fn decode_payload<R: Recipe>(
             )*
         };
     }
-    within!(1 << 20, 1 << 24, 1 << 28, 1 << 32, 1 << 36, 1 << 40);
+    within!(
+        class(20),
+        class(24),
+        class(28),
+        class(32),
+        class(36),
+        class(40)
+    );
     Err(bincode::error::DecodeError::LimitExceeded)
+}
+
+/// 2^`shift` bytes, or the most a `usize` holds (on a 32-bit target).
+const fn class(shift: u32) -> usize {
+    if shift < usize::BITS {
+        1 << shift
+    } else {
+        usize::MAX
+    }
 }
 
 /// Decode a checkpoint; `name` is used in errors.
