@@ -306,7 +306,7 @@ impl Config {
         self.guard.check()?;
         self.substrate.check()?;
         self.tip.check()?;
-        nonneg("vdw.h0", self.vdw.h0)?;
+        positive("vdw.h0", self.vdw.h0)?;
         self.output.check()?;
         self.aggregate.check()?;
         Ok(self)
