@@ -6,9 +6,9 @@
 //! deposited aggregate is given.
 
 use crate::config::{
-    check_fraction, check_integer, check_path, check_seed, check_time, move_keys, nonneg,
-    parse_file, positive, take_other_scenes, AggregateSource, AnalysisCfg, BondCfg, FileExtras,
-    GuardCfg, NeighborCfg, OutputCfg, ParticleCfg, TimeStep,
+    check_fraction, check_integer, check_path, check_seed, check_time, move_keys, parse_file,
+    positive, take_other_scenes, AggregateSource, AnalysisCfg, BondCfg, FileExtras, GuardCfg,
+    NeighborCfg, OutputCfg, ParticleCfg, TimeStep,
 };
 use crate::deposit::{self, afm_neighbor_list, AnchoredCfg, Deposition, IntegratorCfg, AFM_DT};
 use crate::surfaces::{SubstrateCfg, TipCfg};
