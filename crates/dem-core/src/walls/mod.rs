@@ -227,7 +227,11 @@ pub struct WallLoad {
 
 /// Everything about the walls that evolves in time: the part a checkpoint
 /// must save beside [`crate::SceneState`] (the walls and models are rebuilt
-/// from the configuration, their pose from the scene time).
+/// from the configuration, their pose from the scene time). The candidate
+/// pairs are not saved: a restored scene searches them again, and the
+/// forces do not depend on when they were searched (every pair within range
+/// is a candidate, and the contacts are evaluated in (particle, wall)
+/// order), so a resumed run repeats the uninterrupted one to the bit.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct WallState {
     /// Values per history record (the surface models' history lengths summed).
