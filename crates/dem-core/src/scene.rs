@@ -558,7 +558,11 @@ impl Scene {
     /// omega^2 = k s and lambda = gamma s ([`stability::pair_inverse_mass`]);
     /// a network multiplies both by its [`stability::network_factor`]: the
     /// bond graph for bond models, [`stability::MAX_CONTACTS`] for the
-    /// neighbour models (frictional contacts come and go). The result is the
+    /// neighbour models (frictional contacts come and go). Walls add their
+    /// springs and dashpots on a single particle, a wall being infinitely
+    /// massive (`Walls::stability_terms`: once per wall a surface model acts
+    /// on, the tangential and rolling springs coupled through the particle's
+    /// spin). The result is the
     /// smallest [`Integrator::oscillator_critical_dt`] over the four. The
     /// paper's bond dashpots are strongly overdamped, so with necks they, not
     /// the springs, set the limit. The bound is conservative: a scene's
@@ -629,7 +633,8 @@ impl Scene {
     /// bound used by the conservation tests; strong dashpots and particles
     /// with several springs lower the stable time step below
     /// `stability_limit / max_pair_frequency` ([`Scene::critical_dt`] accounts
-    /// for both).
+    /// for both). With walls, also the stiffest mode of a particle against
+    /// them (the wall terms of [`Scene::critical_dt`]), if it is faster.
     pub fn max_pair_frequency(&self, p: &Particles) -> f64 {
         let k = self.stiffness();
         let s = stability::pair_inverse_mass(p);
