@@ -692,3 +692,101 @@ fn wall_state_restores_to_the_same_bits_and_damaged_states_are_refused() {
     let e = Wall::mesh("m", vec![Vec3::zeros(); 3], vec![[0, 1, 2]]).unwrap_err();
     assert!(e.to_string().contains("no area"), "{e}");
 }
+
+/// Every (particle, wall) pair within range is found at every step, though
+/// the candidates are searched only when something has moved half the
+/// skin: against a search of all pairs at each step, with a cloud of slow
+/// particles (3 m/s: they move 0.1 nm over the run) and a tip crossing it
+/// at 1,000 m/s, 40 nm over the run, so that the tip's motion alone calls
+/// for the searches (half the 4 nm skin is 2 ps, 400 steps).
+#[test]
+fn wall_pairs_in_range_are_found_at_every_step_between_searches() {
+    use dem_core::walls::{contact_sphere_plane, Contact, Shape};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let pos: Vec<Vec3> = (0..60)
+        .map(|k| {
+            let (a, b) = ((k % 8) as f64, (k / 8) as f64);
+            Vec3::new(
+                a * 35e-9 - 120e-9,
+                b * 35e-9 - 120e-9,
+                rng.random_range(16e-9..90e-9),
+            )
+        })
+        .collect();
+    let mut p = particles(pos);
+    for v in &mut p.vel {
+        *v = Vec3::new(
+            rng.random_range(-3.0..3.0),
+            rng.random_range(-3.0..3.0),
+            rng.random_range(-3.0..3.0),
+        );
+    }
+    let path = Linear {
+        velocity: Vec3::new(60.0, 0.0, -1000.0),
+    };
+    let tip = tip(Vec3::new(5e-9, -3e-9, 100e-9)).with_path(path);
+    // A horizontal plate, whose boxes are as tight as its facets: only the
+    // searches the wall's motion calls for find the particles it nears.
+    let (h, l) = (100e-9, 150e-9);
+    let corners = vec![
+        Vec3::new(-l, -l, h),
+        Vec3::new(l, -l, h),
+        Vec3::new(l, l, h),
+        Vec3::new(-l, l, h),
+    ];
+    let plate = Wall::mesh("plate", corners, vec![[0, 2, 1], [0, 3, 2]])
+        .unwrap()
+        .with_path(path);
+    // Pair attraction only: its range, 2 r + 10 nm, leaves a 4 nm skin.
+    let pair: Vec<Box<dyn PairModel>> = vec![Box::new(Hamaker::new(VdwParams::default()).unwrap())];
+    let models = vec![(vdw(1e-19), vec!["substrate", "tip", "plate"])];
+    let mut sc = scene(&p, pair, vec![substrate(), tip, plate], models);
+    assert!((sc.state.neighbors.skin - 4e-9).abs() < 1e-15);
+    let cut = WallVdwParams::default().cutoff_gap;
+    let (mut found, mut moving) = (0, [0; 3]);
+    for _ in 0..8000 {
+        VelocityVerlet.step(&mut p, &mut sc, DT).unwrap();
+        let w = sc.walls().unwrap();
+        let mut all = vec![];
+        for i in 0..p.len() {
+            for (k, wall) in w.walls().iter().enumerate() {
+                let x = p.pos[i] - w.offset(k);
+                let c: Option<Contact> = match wall.shape() {
+                    Shape::Plane { point, normal } => {
+                        contact_sphere_plane(&x, R, point, normal, cut)
+                    }
+                    Shape::Mesh {
+                        vertices,
+                        triangles,
+                    } => triangles
+                        .iter()
+                        .filter_map(|t| {
+                            contact_sphere_triangle(&x, R, &t.map(|v| vertices[v as usize]), cut)
+                        })
+                        .fold(None, |b: Option<Contact>, c| match b {
+                            Some(b) if b.gap <= c.gap => Some(b),
+                            _ => Some(c),
+                        }),
+                };
+                if let Some(c) = c {
+                    all.push((i as u32, k as u32, c.gap.to_bits()));
+                }
+            }
+        }
+        let got: Vec<_> = w
+            .contacts()
+            .iter()
+            .map(|c| (c.i, c.wall, c.gap.to_bits()))
+            .collect();
+        assert_eq!(got, all, "step {}", sc.state.step);
+        found += all.len();
+        for c in &all {
+            moving[c.1 as usize] += 1;
+        }
+    }
+    assert!(
+        found > 1000 && moving[1] > 100 && moving[2] > 100,
+        "{found} pairs in range, {moving:?} with each wall"
+    );
+}
