@@ -38,6 +38,14 @@ pub fn hamaker_plane_potential_raw(a: f64, r: f64, gap: f64) -> f64 {
 /// plane at surface gap `gap > 0`, (2A/3) r^3 / (gap^2 (gap + 2r)^2), N. It
 /// is dU/dgap of Eq. 21 (the force on the particle, -dU/dgap along the gap,
 /// points toward the plane).
+///
+/// A 14 nm sphere at the saturation gap of 1 nm from the substrate
+/// (A = 1e-19 J): (2/3) 1e-19 (14e-9)^3 / ((1e-9)^2 (29e-9)^2) = 0.2175 nN.
+/// ```
+/// let f = contact_models::wall::hamaker_plane_force_raw(1e-19, 14e-9, 1e-9);
+/// assert!((f - 2.0 / 3.0 * 1e-19 * 2.744e-24 / (1e-18 * 8.41e-16)).abs() < 1e-24);
+/// assert!((f - 2.1752e-10).abs() < 1e-14);
+/// ```
 #[inline]
 pub fn hamaker_plane_force_raw(a: f64, r: f64, gap: f64) -> f64 {
     let s = gap * (gap + 2.0 * r);
