@@ -494,7 +494,11 @@ fn walls_receive_minus_the_forces_and_torques_of_their_particles() {
         t.norm() <= 1e-14 * scale_t,
         "net torque {t:?} of {scale_t:e}"
     );
-    // The tip moved with its path; its vertices follow.
+    // The tip's reference point is its vertices' centroid, and it moved
+    // with its path, as its vertices did.
+    let vs = w.vertices(1);
+    let centroid = vs.iter().sum::<Vec3>() / 4.0;
+    assert!((w.reference_point(1) - centroid).norm() <= 1e-15 * centroid.norm());
     let off = w.offset(1);
     assert!(off.z < 0.0 && off.x == 0.0 && off.y == 0.0, "{off:?}");
     assert_eq!(

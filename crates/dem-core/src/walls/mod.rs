@@ -152,10 +152,15 @@ impl Wall {
             }
             facet_boxes.push(Aabb::of([a, b, c]));
         }
-        let used: Vec<Vec3> = triangles
+        // The vertices the facets use, each once.
+        let mut on_facet = vec![false; vertices.len()];
+        for &v in triangles.iter().flatten() {
+            on_facet[v as usize] = true;
+        }
+        let used: Vec<Vec3> = vertices
             .iter()
-            .flatten()
-            .map(|&v| vertices[v as usize])
+            .zip(&on_facet)
+            .filter_map(|(v, &on)| on.then_some(*v))
             .collect();
         let reference = used.iter().sum::<Vec3>() / used.len() as f64;
         Ok(Self {
