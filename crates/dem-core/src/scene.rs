@@ -349,7 +349,8 @@ impl Scene {
     /// particles `p`. The state must come from a scene built with the same
     /// models and lists: it is checked against this one and in itself (pairs
     /// and bonds name existing particles, history slots exist), so that a
-    /// damaged checkpoint is refused here instead of failing mid-run.
+    /// damaged checkpoint is refused here instead of failing mid-run. A
+    /// scene with walls restores theirs with [`Scene::restore_walls`].
     pub fn restore(&mut self, state: SceneState, p: &Particles) -> Result<(), CoreError> {
         self.check_state(&state, p.len())?;
         self.state = state;
