@@ -152,10 +152,15 @@ impl Wall {
             }
             facet_boxes.push(Aabb::of([a, b, c]));
         }
-        let used: Vec<Vec3> = triangles
+        // The vertices the facets use, each once.
+        let mut on_facet = vec![false; vertices.len()];
+        for &v in triangles.iter().flatten() {
+            on_facet[v as usize] = true;
+        }
+        let used: Vec<Vec3> = vertices
             .iter()
-            .flatten()
-            .map(|&v| vertices[v as usize])
+            .zip(&on_facet)
+            .filter_map(|(v, &on)| on.then_some(*v))
             .collect();
         let reference = used.iter().sum::<Vec3>() / used.len() as f64;
         Ok(Self {
@@ -227,7 +232,11 @@ pub struct WallLoad {
 
 /// Everything about the walls that evolves in time: the part a checkpoint
 /// must save beside [`crate::SceneState`] (the walls and models are rebuilt
-/// from the configuration, their pose from the scene time).
+/// from the configuration, their pose from the scene time). The candidate
+/// pairs are not saved: a restored scene searches them again, and the
+/// forces do not depend on when they were searched (every pair within range
+/// is a candidate, and the contacts are evaluated in (particle, wall)
+/// order), so a resumed run repeats the uninterrupted one to the bit.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct WallState {
     /// Values per history record (the surface models' history lengths summed).
