@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""2D convexity with two choices of convex polygon, for docs/VALIDATION.md section 9
-(standard library only).
+"""2D convexity with two choices of convex polygon, for docs/VALIDATION.md,
+"2D convexity: the gap to the paper" (standard library only).
 
-Usage: python3 docs/convexity_probe.py FILE [FILE ...]
+Usage: python3 scripts/convexity_probe.py FILE [FILE ...]
 
 FILE is an aggregate: the CSV that `soot` writes (header x,y,z,r, metres) or a
 whitespace `r x y z` file in radius units (the authors' aggregates). For each of

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Summarise restructuring runs for docs/VALIDATION.md (standard library only).
 
-Usage: python3 docs/validation_summary.py [--repeats] RUN_DIR [RUN_DIR ...]
+Usage: python3 scripts/validation_summary.py [--repeats] RUN_DIR [RUN_DIR ...]
 
 Every RUN_DIR is an output folder of `soot restructure` (summary.json and
 timeseries.csv). Runs are grouped by their necking fraction. Per group the

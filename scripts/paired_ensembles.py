@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Compare two ensembles of the same aggregates, paired by seed (standard library only).
+"""Compare two ensembles of the same aggregates, paired by seed (standard library only;
+docs/VALIDATION.md, "Multiple time stepping over whole runs").
 
-Usage: python3 docs/paired_ensembles.py [--times 5,20] A_DIR[,A_DIR...] B_DIR[,B_DIR...]
+Usage: python3 scripts/paired_ensembles.py [--times 5,20] A_DIR[,A_DIR...] B_DIR[,B_DIR...]
 
 A and B are each one or more ensemble folders of `soot restructure --seeds`
 (comma-separated; their members are pooled), complete or still running.
