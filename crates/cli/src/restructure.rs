@@ -52,8 +52,9 @@ pub struct Args {
     /// Evaluate van der Waals and capillary forces every K steps only
     /// (multiple time stepping); 1, the default, evaluates them at every step.
     /// At 70 % necks, K = 10 makes a step 30 % cheaper and ends 50-ns runs as
-    /// compact as velocity Verlet (docs/VALIDATION.md section 15). Samples fall
-    /// on multiples of K, and a pause waits for the next one.
+    /// compact as velocity Verlet (docs/VALIDATION.md, "Multiple time stepping
+    /// over whole runs"). Samples fall on multiples of K, and a pause waits for
+    /// the next one.
     #[arg(long, value_name = "K", conflicts_with = "resume")]
     pub slow_every: Option<u32>,
     /// Primary particles of the generated aggregate.

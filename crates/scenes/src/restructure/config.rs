@@ -71,7 +71,8 @@ pub struct Restructuring {
     /// paper's scheme. 10 makes the 70 %-neck step about 30 % cheaper for
     /// errors of the size of velocity Verlet's own over 50 ps
     /// (docs/PERFORMANCE.md), and ends 50-ns runs of 50 aggregates as compact,
-    /// within 0.024 in 2D convexity (docs/VALIDATION.md section 15).
+    /// within 0.024 in 2D convexity (docs/VALIDATION.md, "Multiple time
+    /// stepping over whole runs").
     #[serde(skip_serializing_if = "is_one")]
     pub slow_every: u32,
 }

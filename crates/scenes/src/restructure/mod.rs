@@ -165,7 +165,7 @@ fn slow_every_note(cfg: &Config) -> Option<String> {
         format!(
             "restructure: note: slow_every = {} (multiple time stepping) was compared with velocity Verlet \
              over whole runs only at {} % necks, dt <= {dt:e} s and slow_every <= {k} \
-             (docs/VALIDATION.md section 15); here necking = {}, dt = {:e} s",
+             (docs/VALIDATION.md, \"Multiple time stepping over whole runs\"); here necking = {}, dt = {:e} s",
             r.slow_every,
             necking * 100.0,
             r.necking,
