@@ -190,14 +190,13 @@ fn a_length_beyond_the_payload_is_refused_before_it_is_allocated() {
     }
 }
 
-/// A checkpoint whose configuration passes `resolve` but holds a value its
-/// models refuse (`vdw.h0 = 0`: `resolve` asks for >= 0, the van der Waals
-/// model for > 0) was refused without the file's name; the fuzzer found it
-/// by changing one digit of an indentation's configuration.
+/// A checkpoint whose configuration held a value its models refuse
+/// (`vdw.h0 = 0`) was refused without the file's name; the fuzzer found it
+/// by changing one digit of an indentation's configuration. `resolve` now
+/// refuses the value itself, and the message still names the file.
 #[test]
 fn a_scene_that_cannot_be_rebuilt_is_refused_with_the_file_name() {
-    let expected = "run/checkpoint.bin: cannot rebuild the checkpoint's scene: \
-                    invalid parameter vdw.h0 = 0: must be > 0";
+    let expected = "run/checkpoint.bin: vdw.h0 = 0: must be finite and > 0";
     assert_eq!(checkpoint_error("model_refuses_a_resolved_value"), expected);
     assert_eq!(
         checkpoint_error("model_refuses_a_resolved_value.as_found"),
