@@ -116,7 +116,8 @@ fn curve_lines(summary: &serde_json::Value) {
     let f = |k: &str| get(k).and_then(|v| v.as_f64());
     if let Some(p) = f("pull_off_force") {
         println!(
-            "  pull-off force {:.3} nN at {:.1} nm; {} sawtooth peak{}; last load at {}; {} particles on the tip, {} fragment{}",
+            "  snap-in {:.3} nN; pull-off {:.3} nN at {:.1} nm; {} sawtooth peak{} on retraction; last load at {}; {} particles on the tip, {} fragment{}",
+            f("snap_in_force").unwrap_or(f64::NAN) * 1e9,
             p * 1e9,
             f("pull_off_displacement").unwrap_or(f64::NAN) * 1e9,
             get("peaks").and_then(|v| v.as_u64()).unwrap_or(0),

@@ -229,6 +229,15 @@ fn the_tip_follows_eq_25_and_its_force_is_filtered() {
     let s = summary(&out);
     let i = &s["indentation"];
     assert!(i["pull_off_force"].as_f64().unwrap() > 0.0);
+    assert!(i["snap_in_force"].as_f64().unwrap() >= 0.0);
+    // The pull-off is read on the retraction, after the turning point.
+    let at = i["pull_off_displacement"].as_f64().unwrap();
+    let turned = t.iter().zip(&d).position(|(_, &d)| d == lowest).unwrap();
+    let pull_at = d.iter().position(|&x| x == at).unwrap();
+    assert!(
+        pull_at >= turned,
+        "pull-off at sample {pull_at}, turn at {turned}"
+    );
     assert!(i["fragments"].as_u64().unwrap() >= 1);
     assert!(out.join("plot.png").is_file());
 }

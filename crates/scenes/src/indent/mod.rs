@@ -344,33 +344,60 @@ fn sample_force(
     };
 }
 
-/// What the force curve says: the pull-off force, its displacement, the
-/// sawtooth peaks and where the tip last carried a load.
+/// What the force curve says: the snap-in and pull-off forces, the sawtooth
+/// peaks and where the tip last carried a load. Approach and retraction
+/// are split at the tip's lowest sample: the pull-off force and the peaks
+/// belong to the retraction (Figure 6a's sawtooth), the snap-in to the
+/// approach, where the tip's van der Waals pull draws it onto the aggregate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurveReading {
-    /// Largest attraction of the filtered force over every step, N.
+    /// Largest attraction of the filtered force while the tip approaches, N.
+    pub snap_in: f64,
+    /// Largest attraction of the filtered force while the tip retracts, N.
     pub pull_off: f64,
     /// Tip displacement at the pull-off, m.
     pub pull_off_displacement: f64,
-    /// The sawtooth peaks: (displacement, attraction), m and N.
+    /// The sawtooth peaks of the retraction: (displacement, attraction), m and N.
     pub peaks: Vec<(f64, f64)>,
     /// Displacement at which the tip last carried a load, m.
     pub last_load: Option<f64>,
 }
 
-/// Read the force record `r` with the thresholds of `cfg`.
+/// Read the force record `r` with the thresholds of `cfg`. The samples are
+/// 50 ps apart at the defaults, 1/50 of the filter's time constant 1/omega0,
+/// so a sampled maximum is within 1e-4 of the every-step one.
 pub fn read_curve(r: &Recorder, cfg: &Indentation) -> CurveReading {
-    let pull_off = r.pull_off.0.max(0.0);
-    let a: Vec<f64> = r.points.iter().map(|p| -p.filtered).collect();
-    let peaks = sawtooth_peaks(&a, cfg.peak_drop * pull_off)
+    let points = &r.points;
+    let a: Vec<f64> = points.iter().map(|p| -p.filtered).collect();
+    // The first sample at the tip's lowest point ends the approach.
+    let turn = (0..points.len()).fold(0, |best, k| {
+        if points[k].displacement < points[best].displacement {
+            k
+        } else {
+            best
+        }
+    });
+    let largest = |range: std::ops::Range<usize>| {
+        range
+            .filter(|&k| a[k].is_finite())
+            .fold(None, |best: Option<usize>, k| match best {
+                Some(b) if a[b] >= a[k] => Some(b),
+                _ => Some(k),
+            })
+    };
+    let snap_in = largest(0..(turn + 1).min(a.len())).map_or(0.0, |k| a[k].max(0.0));
+    let (pull_off, pull_off_displacement) =
+        largest(turn..a.len()).map_or((0.0, 0.0), |k| (a[k].max(0.0), points[k].displacement));
+    let peaks = sawtooth_peaks(&a[turn.min(a.len())..], cfg.peak_drop * pull_off)
         .into_iter()
-        .map(|k| (r.points[k].displacement, a[k]))
+        .map(|k| (points[turn + k].displacement, a[turn + k]))
         .collect();
     let last_load =
-        curve::last_loaded(&r.points, cfg.load_threshold * pull_off).map(|p| p.displacement);
+        curve::last_loaded(points, cfg.load_threshold * pull_off).map(|p| p.displacement);
     CurveReading {
+        snap_in,
         pull_off,
-        pull_off_displacement: r.pull_off.1,
+        pull_off_displacement,
         peaks,
         last_load,
     }
@@ -544,11 +571,14 @@ impl Recipe for Indent {
             serde_json::json!({
                 "tip_particle": v.state.tip_particle,
                 "force_sign": "force of the particles on the tip along +z: negative is attraction toward the substrate",
+                "phases": "approach up to the force sample at the tip's lowest point, retraction after it",
+                "snap_in_force": c.snap_in,
                 "pull_off_force": c.pull_off,
                 "pull_off_displacement": c.pull_off_displacement,
+                "max_attraction_every_step": v.state.recorder.pull_off.0.max(0.0),
                 "peaks": c.peaks.len(),
                 "peak_rule": format!(
-                    "local maxima of the filtered attraction that fall by more than indentation.peak_drop = {} of the pull-off force ({:e} N) before rising above them again",
+                    "local maxima of the filtered attraction during the retraction that fall by more than indentation.peak_drop = {} of the pull-off force ({:e} N) before rising above them again",
                     v.cfg.indentation.peak_drop, v.cfg.indentation.peak_drop * c.pull_off
                 ),
                 "peak_forces": c.peaks.iter().map(|p| p.1).collect::<Vec<_>>(),
@@ -600,6 +630,7 @@ impl Recipe for Indent {
     fn ensemble_quantities() -> Vec<crate::ensemble::Quantity> {
         let mut q = crate::ensemble::morphology_quantities();
         for (name, exp) in [
+            ("snap_in_force", true),
             ("pull_off_force", true),
             ("peaks", false),
             ("last_load_displacement", true),
@@ -735,4 +766,48 @@ pub fn plot_png(r: &Recorder, cfg: &Indentation, text: bool) -> Result<Vec<u8>, 
         }],
     };
     panels_png(&[panel], (1, 1), (PLOT_W, PLOT_H), text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A record whose approach has a snap-in larger than anything on the
+    /// retraction, then two sawtooth teeth while the tip retracts.
+    #[test]
+    fn the_pull_off_and_the_peaks_are_read_on_the_retraction() {
+        let mut r = Recorder::new(4.4e8, 0.0);
+        // (displacement in nm, attraction in nN): down to -10 nm with a
+        // 1 nN snap-in at -5 nm, then up with teeth of 0.6 and 0.4 nN.
+        let path: Vec<(f64, f64)> = (0..=10)
+            .map(|k| (-(k as f64), if k == 5 { 1.0 } else { 0.0 }))
+            .chain((1..=40).map(|k| {
+                let d = -10.0 + k as f64;
+                let a = match k {
+                    1..=10 => 0.06 * k as f64,
+                    11..=20 => 0.04 * (k - 10) as f64,
+                    _ => 0.0,
+                };
+                (d, a)
+            }))
+            .collect();
+        for (k, &(d, a)) in path.iter().enumerate() {
+            r.points.push(CurvePoint {
+                t: k as f64 * 1e-10,
+                tip_z: d * 1e-9,
+                displacement: d * 1e-9,
+                force: -a * 1e-9,
+                filtered: -a * 1e-9,
+            });
+        }
+        let c = read_curve(&r, &Indentation::default());
+        assert!((c.snap_in - 1e-9).abs() < 1e-21, "{}", c.snap_in);
+        assert!((c.pull_off - 0.6e-9).abs() < 1e-21, "{}", c.pull_off);
+        assert!((c.pull_off_displacement - 0.0).abs() < 1e-18);
+        let heights: Vec<f64> = c.peaks.iter().map(|p| p.1 * 1e9).collect();
+        assert_eq!(heights.len(), 2, "{heights:?}");
+        assert!((heights[1] - 0.4).abs() < 1e-9);
+        // The last load is the last sample above 2 % of the pull-off.
+        assert!((c.last_load.unwrap() - 10e-9).abs() < 1e-18);
+    }
 }

@@ -162,10 +162,13 @@ pub fn panels_png(
                 .build_cartesian_2d(xlo..xhi, lo..hi)
                 .map_err(|e| e.to_string())?;
             if text {
+                let (fx, fy) = (tick_format(xhi - xlo), tick_format(hi - lo));
                 chart
                     .configure_mesh()
                     .x_desc(panel.x_label.as_str())
                     .y_desc(panel.y_label.as_str())
+                    .x_label_formatter(&fx)
+                    .y_label_formatter(&fy)
                     .label_style(("sans-serif", 16))
                     .draw()
                     .map_err(|e| e.to_string())?;
@@ -299,5 +302,41 @@ mod tests {
             assert_eq!(&a[..8], b"\x89PNG\r\n\x1a\n");
             assert_eq!(a, b);
         }
+    }
+}
+
+/// A tick label formatter for an axis spanning `span`: as many decimals as
+/// ticks about a tenth of the span apart need, no "-0", and powers of ten
+/// where the values are too small or large to read as decimals.
+fn tick_format(span: f64) -> impl Fn(&f64) -> String {
+    let step = if span.is_finite() && span > 0.0 {
+        span / 10.0
+    } else {
+        1.0
+    };
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    let scientific = !(1e-4..1e6).contains(&step);
+    move |v: &f64| {
+        let v = if v.abs() < step * 1e-6 { 0.0 } else { *v };
+        if scientific && v != 0.0 {
+            format!("{v:.1e}")
+        } else {
+            format!("{v:.decimals$}")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::tick_format;
+
+    #[test]
+    fn ticks_read_as_decimals_without_minus_zero() {
+        let f = tick_format(0.25);
+        assert_eq!(f(&-1e-18), "0.00");
+        assert_eq!(f(&-0.05), "-0.05");
+        let g = tick_format(700.0);
+        assert_eq!(g(&100.0), "100");
+        assert_eq!(tick_format(3e-18)(&1.5e-18), "1.5e-18");
     }
 }
