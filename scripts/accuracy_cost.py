@@ -78,7 +78,14 @@ def member_cpu(d):
 
 # ---------------------------------------------------------------- loading
 def load(name):
-    d = f"{RUNS}/{name}"
+    """Complete members of ensemble `name`, and of `nameb` (more seeds of the same setting) if it exists."""
+    mem = load_dir(f"{RUNS}/{name}")
+    if os.path.isdir(f"{RUNS}/{name}b"):
+        mem.update(load_dir(f"{RUNS}/{name}b"))
+    return mem
+
+
+def load_dir(d):
     cpu = member_cpu(d)
     mem = {}
     for s in SEEDS:
@@ -110,6 +117,15 @@ def steady_stop_row(ts, window, ctol, xtol):
             return i
     return len(t) - 1
 
+EARLY = [5e-9, 1e-8]
+
+
+def at_time(ts, t, q):
+    """The sampled value of quantity q at the row nearest time t."""
+    k = int(np.argmin(np.abs(ts.t.values - t)))
+    return float(ts[COLS[q]].values[k])
+
+
 def terminal(m, stop=None):
     ts = m["ts"]
     i = len(ts) - 1 if stop is None else steady_stop_row(ts, *stop)
@@ -131,6 +147,7 @@ def label(name):
 def settings_for(F):
     tag = {0.0: "F0", 0.7: "F0.7", 1.0: "F1.0"}[F]
     names = [os.path.basename(p) for p in sorted(glob.glob(f"{RUNS}/{tag}_*"))]
+    names = [n for n in names if not (n.endswith("b") and n[:-1] in names)]
     return f"ref_{tag}", names, tag
 
 def stop_label(st):
@@ -163,13 +180,24 @@ def analyse(F):
                      stop_time_ns_mean=np.mean([tv[s]["t_stop"] for s in seeds]) * 1e9,
                      stop_time_ns_max=np.max([tv[s]["t_stop"] for s in seeds]) * 1e9,
                      wall_s_per_member=np.mean([tv[s]["wall"] for s in seeds]),
-                     cpu_s_per_member=np.mean([tv[s]["cpu"] for s in seeds]))
+                     cpu_s_per_member=np.nanmean([tv[s]["cpu"] for s in seeds]))
             for q in ["c", "cx3", "cx2", "rg"]:
                 d = [tv[s][q] - reft[s][q] for s in seeds]
                 mean, b, sd = bound(d)
                 r[f"{q}_mean"] = np.mean([tv[s][q] for s in seeds])
                 r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
             r["meets"] = bool(all(r[f"d{q}_bound95"] <= TH[q] for q in TH)) and len(seeds) >= MIN_SEEDS
+            # Early on the trajectories of one aggregate are still correlated, so a
+            # systematic error of the setting shows there with a small sd (full runs only).
+            for t_at in EARLY:
+                for q in ["c", "cx3", "cx2"]:
+                    if st is None:
+                        d = [at_time(mem[s]["ts"], t_at, q) - at_time(ref[s]["ts"], t_at, q) for s in seeds]
+                        mean, b, sd = bound(d)
+                    else:
+                        mean, b, sd = np.nan, np.nan, np.nan
+                    tag = f"{q}_at{t_at * 1e9:g}ns"
+                    r[f"d{tag}_mean"] = mean; r[f"d{tag}_sd"] = sd; r[f"d{tag}_bound95"] = b
             rows.append(r)
     df = pd.DataFrame(rows)
     if df.empty:

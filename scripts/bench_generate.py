@@ -6,7 +6,8 @@ Python port of FracVAL), side by side in one process on one core.
 
 For each N, generates COUNT monodisperse aggregates (Df 1.8, kf 1.4,
 r = 14 nm, seeds 1..COUNT) with each generator, one after the other, and
-prints the median and total wall time per aggregate, the successes, and
+prints the median CPU time (the process's, so other load on the machine does not count) and
+wall time per aggregate, the total CPU time, the successes, and
 each result's radius of gyration against Eq. 24's (R_g = r (N / kf)^(1/Df)).
 pyfracval writes a .dat file per aggregate (into a temporary folder); its
 default tuning is used (overlap tolerance 1e-6, PCA subclusters of 10 % of N),
@@ -65,24 +66,25 @@ def main():
     sizes = [int(s) for s in args.sizes.split(",")]
     print(f"{os.cpu_count()} cores; one generator at a time, one thread (pyfracval is serial; "
           f"soot_dem.generate runs one aggregate at a time without count=)")
-    print("| N | generator | aggregates ok | median s / aggregate | total s | R_g / Eq. 24 (mean) |")
-    print("|---|---|---|---|---|---|")
+    print("| N | generator | aggregates ok | median CPU s / aggregate | median wall s | total CPU s | R_g / Eq. 24 (mean) |")
+    print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             target = 14e-9 * (n / 1.4) ** (1 / 1.8)
             for name, gen in [("soot_dem", lambda s: run_soot(n, s)),
                               ("pyfracval", lambda s: run_pyfracval(n, s, tmp))]:
-                times, ratios, ok = [], [], 0
+                times, walls, ratios, ok = [], [], [], 0
                 for seed in range(1, args.count + 1):
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     r = gen(seed)
-                    times.append(time.perf_counter() - t0)
+                    times.append(time.process_time() - c0)
+                    walls.append(time.perf_counter() - t0)
                     if r is not None and r[0] is not None:
                         ok += 1
                         ratios.append(rg(np.asarray(r[0]), np.asarray(r[1])) / target)
                 ratio = f"{statistics.mean(ratios):.3f}" if ratios else "-"
                 print(f"| {n} | {name} | {ok}/{args.count} | {statistics.median(times):.4g} | "
-                      f"{sum(times):.4g} | {ratio} |", flush=True)
+                      f"{statistics.median(walls):.4g} | {sum(times):.4g} | {ratio} |", flush=True)
 
 
 if __name__ == "__main__":
