@@ -337,7 +337,7 @@ fn slow_every_steps_with_respa_resumes_to_the_same_bytes_and_refuses_bad_outer_s
     ok(&o);
     assert!(
         stderr(&o).contains(
-            "slow_every = 10 (multiple time stepping) was compared with velocity Verlet over whole runs only at 70 % necks"
+            "slow_every = 10 (multiple time stepping) was compared with the paper's settings over whole runs only at 70 % necks"
         ),
         "a resumed run at 50 % necks must say where Respa was checked: {}",
         stderr(&o)

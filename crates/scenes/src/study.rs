@@ -76,14 +76,18 @@ impl Default for StudyCfg {
 }
 
 /// The paper's Figure 8: 50 aggregates at 0, 70 and 100 % necks, with the
-/// fast settings chosen from measured accuracy (docs/VALIDATION.md).
+/// fast settings chosen from measured accuracy against cost
+/// (docs/VALIDATION.md, *Figure 8 study*): 0 % at 20 times the paper's dt,
+/// 70 and 100 % at 4 times it with the slow forces every 5 steps, each
+/// stopped once steady (a 20-ns window at 0 and 70 %, where the convexity
+/// creeps for tens of ns; 5 ns at 100 %, where nothing moves).
 pub fn figure8() -> StudyCfg {
-    let steady = |necking, dt, slow_every| FractionSettings {
+    let fast = |necking, dt, slow_every, steady_window| FractionSettings {
         necking,
         dt,
         slow_every,
-        until_steady: false,
-        steady_window: 5e-9,
+        until_steady: true,
+        steady_window,
         coordination_tolerance: 0.02,
         convexity_tolerance: 0.005,
     };
@@ -93,9 +97,9 @@ pub fn figure8() -> StudyCfg {
         seeds: "1-50".into(),
         paper_settings: false,
         fast: vec![
-            steady(0.0, 5e-14, 1),
-            steady(0.7, 5e-15, 10),
-            steady(1.0, 5e-15, 10),
+            fast(0.0, 1e-13, 1, 2e-8),
+            fast(0.7, 2e-14, 5, 2e-8),
+            fast(1.0, 2e-14, 5, 5e-9),
         ],
     }
 }

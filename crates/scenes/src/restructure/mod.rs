@@ -138,25 +138,28 @@ fn build_scene(cfg: &Config, bonds: BondList, p: &Particles) -> Result<Scene, Sc
     Ok(scene)
 }
 
-/// Where multiple time stepping was compared with velocity Verlet over whole
-/// runs (docs/VALIDATION.md): the necking fraction, the largest dt, s, and
-/// the largest K.
-const RESPA_CHECKED: (f64, f64, u32) = (0.7, 5e-15, 20);
+/// Where multiple time stepping was compared over whole runs with the
+/// paper's settings (docs/VALIDATION.md): the necking fraction, the largest
+/// dt, s, and the largest K at that dt.
+const RESPA_CHECKED: [(f64, f64, u32); 3] = [(0.7, 5e-15, 20), (0.7, 2e-14, 5), (1.0, 2e-14, 5)];
 
 /// The note for a run with multiple time stepping outside the settings
 /// where its morphology was checked.
 fn slow_every_note(cfg: &Config) -> Option<String> {
     let r = &cfg.restructuring;
-    let (necking, dt, k) = RESPA_CHECKED;
-    let outside =
-        (r.necking - necking).abs() > 1e-12 || r.dt > dt * (1.0 + 1e-12) || r.slow_every > k;
-    (r.slow_every > 1 && outside).then(|| {
+    let inside = RESPA_CHECKED.iter().any(|&(necking, dt, k)| {
+        (r.necking - necking).abs() <= 1e-12 && r.dt <= dt * (1.0 + 1e-12) && r.slow_every <= k
+    });
+    (r.slow_every > 1 && !inside).then(|| {
+        let checked: Vec<String> = RESPA_CHECKED
+            .iter()
+            .map(|(n, dt, k)| format!("{} % necks with dt <= {dt:e} s and K <= {k}", n * 100.0))
+            .collect();
         format!(
-            "restructure: note: slow_every = {} (multiple time stepping) was compared with velocity Verlet \
-             over whole runs only at {} % necks, dt <= {dt:e} s and slow_every <= {k} \
-             (docs/VALIDATION.md, \"Multiple time stepping over whole runs\"); here necking = {}, dt = {:e} s",
+            "restructure: note: slow_every = {} (multiple time stepping) was compared with the paper's settings \
+             over whole runs only at {} (docs/VALIDATION.md); here necking = {}, dt = {:e} s",
             r.slow_every,
-            necking * 100.0,
+            checked.join(", "),
             r.necking,
             r.dt
         )
