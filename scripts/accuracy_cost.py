@@ -23,6 +23,7 @@ from scipy import stats
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 
 RUNS = os.path.abspath(sys.argv[1]) if len(sys.argv) > 2 else sys.exit(__doc__)
 DOCS = sys.argv[2]
@@ -199,6 +200,29 @@ def analyse(F):
                     tag = f"{q}_at{t_at * 1e9:g}ns"
                     r[f"d{tag}_mean"] = mean; r[f"d{tag}_sd"] = sd; r[f"d{tag}_bound95"] = b
             rows.append(r)
+    # Round-off controls: RUNS_DIR/ctl{f}_{label}_perturbed is setting F{f}_{label} rerun with dt
+    # changed in the 13th digit; its paired differences from that setting are chaos alone, the
+    # spread an unbiased setting shows against the reference.
+    for cdir in sorted(glob.glob(f"{RUNS}/ctl{tag[1:]}_*_perturbed")):
+        label_ = os.path.basename(cdir)[len(f"ctl{tag[1:]}_"):-len("_perturbed")]
+        base, ctl = load(f"{tag}_{label_}"), load_dir(cdir)
+        seeds = sorted(set(base) & set(ctl))
+        if len(seeds) < 3:
+            continue
+        r = dict(setting=f"round-off control ({label_})", run=os.path.basename(cdir), dt=np.nan,
+                 slow_every=np.nan, until_steady=False, n=len(seeds), control=True,
+                 cpu_s_per_member=np.nanmean([ctl[s]["cpu"] for s in seeds]),
+                 wall_s_per_member=np.mean([ctl[s]["wall"] for s in seeds]))
+        tb = {s: terminal(base[s]) for s in seeds}
+        tc = {s: terminal(ctl[s]) for s in seeds}
+        for q in ["c", "cx3", "cx2", "rg"]:
+            mean, b, sd = bound([tc[s][q] - tb[s][q] for s in seeds])
+            r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
+            # The bound an unbiased setting would show with as many aggregates as the reference pairs.
+            n_ref = len(reft)
+            r[f"d{q}_unbiased_bound95_at_n{n_ref}"] = stats.t.ppf(0.975, n_ref - 1) * sd / np.sqrt(n_ref)
+        r["meets"] = False
+        rows.append(r)
     df = pd.DataFrame(rows)
     if df.empty:
         print(f"F={F}: nothing to pair yet"); return None
@@ -214,15 +238,28 @@ def plot(df, F, fs):
     if np.all(np.isnan(x)):
         x = df.wall_s_per_member.values
     for ax, q in zip(axes, ["c", "cx3", "cx2"]):
-        full = ~df.until_steady.values
+        full = ~df.until_steady.values.astype(bool)
         ax.scatter(x[full], df[f"d{q}_bound95"][full], marker="o", s=40, c=np.where(df.meets[full], "tab:green", "tab:red"), zorder=3, label="full 50 ns")
         ax.scatter(x[~full], df[f"d{q}_bound95"][~full], marker="^", s=22, c=np.where(df.meets[~full], "tab:green", "tab:orange"), alpha=0.8, zorder=2, label="post-hoc steady stop")
         for xi, yi, lab, f in zip(x, df[f"d{q}_bound95"], df.setting, full):
             if f or "5ns (0.02" in lab:
                 ax.annotate(lab.replace("paper (dt 5e-15)", "paper").replace(" + stop ", "\n+stop "), (xi, yi), fontsize=6.5,
                             xytext=(3, 3), textcoords="offset points")
+        ctl = df.get("control", pd.Series(False, index=df.index)).fillna(False).astype(bool).values
+        if ctl.any():
+            for k in np.flatnonzero(ctl):
+                sd = df[f"d{q}_sd"].values[k]
+                n = int(df.n.values[k])
+                ax.axhline(stats.t.ppf(0.975, n - 1) * sd / np.sqrt(n), color="tab:purple", ls=":", lw=1.2,
+                           label=f"round-off control: t sd / sqrt(n), n = {n}")
+        early = f"d{q}_at5ns_bound95"
+        if early in df:
+            e = full & ~ctl & df[early].notna().values & (df.setting.values != "paper (dt 5e-15)")
+            ax.scatter(x[e], df[early][e], marker="D", s=22, c="tab:blue", zorder=3, label="the same at t = 5 ns")
         ax.axhline(TH[q], color="k", ls="--", lw=1, label=f"threshold ±{TH[q]}")
         ax.set_xscale("log"); ax.set_title(names[q])
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("CPU core-seconds per member (log)")
         ax.set_ylabel("95 % bound of |paired difference| vs paper settings")
         ax.set_ylim(bottom=0)
