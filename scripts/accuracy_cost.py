@@ -197,8 +197,8 @@ def analyse(F):
                         mean, b, sd = bound(d)
                     else:
                         mean, b, sd = np.nan, np.nan, np.nan
-                    tag = f"{q}_at{t_at * 1e9:g}ns"
-                    r[f"d{tag}_mean"] = mean; r[f"d{tag}_sd"] = sd; r[f"d{tag}_bound95"] = b
+                    key = f"{q}_at{t_at * 1e9:g}ns"
+                    r[f"d{key}_mean"] = mean; r[f"d{key}_sd"] = sd; r[f"d{key}_bound95"] = b
             rows.append(r)
     # Round-off controls: RUNS_DIR/ctl{f}_{label}_perturbed is setting F{f}_{label} rerun with dt
     # changed in the 13th digit; its paired differences from that setting are chaos alone, the
@@ -220,7 +220,8 @@ def analyse(F):
             r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
             # The bound an unbiased setting would show with as many aggregates as the reference pairs.
             n_ref = len(reft)
-            r[f"d{q}_unbiased_bound95_at_n{n_ref}"] = stats.t.ppf(0.975, n_ref - 1) * sd / np.sqrt(n_ref)
+            r["n_reference"] = n_ref
+            r[f"d{q}_unbiased_bound95"] = stats.t.ppf(0.975, n_ref - 1) * sd / np.sqrt(n_ref)
         r["meets"] = False
         rows.append(r)
     df = pd.DataFrame(rows)

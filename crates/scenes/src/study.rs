@@ -76,11 +76,13 @@ impl Default for StudyCfg {
 }
 
 /// The paper's Figure 8: 50 aggregates at 0, 70 and 100 % necks, with the
-/// fast settings chosen from measured accuracy against cost
-/// (docs/VALIDATION.md, *Figure 8 study*): 0 % at 10 times the paper's dt,
-/// 70 and 100 % at 4 times it with the slow forces every 5 steps, each
-/// stopped once steady (a 20-ns window at 0 and 70 %, where the convexity
-/// creeps for tens of ns; 5 ns at 100 %, where nothing moves).
+/// settings chosen from measured accuracy against cost (docs/VALIDATION.md,
+/// *Figure 8 study*): 0 % at 10 times the paper's dt, 70 % at the paper's
+/// dt (the cheaper settings tried there shift the convexity by more than
+/// the study allows), 100 % at 4 times it with the slow forces every 5
+/// steps; each member stops once steady (a 20-ns window at 0 and 70 %,
+/// where the convexity creeps for tens of ns; 5 ns at 100 %, where nothing
+/// moves).
 pub fn figure8() -> StudyCfg {
     let fast = |necking, dt, slow_every, steady_window| FractionSettings {
         necking,
@@ -98,7 +100,7 @@ pub fn figure8() -> StudyCfg {
         paper_settings: false,
         fast: vec![
             fast(0.0, 5e-14, 1, 2e-8),
-            fast(0.7, 2e-14, 5, 2e-8),
+            fast(0.7, PAPER_DT, 1, 2e-8),
             fast(1.0, 2e-14, 5, 5e-9),
         ],
     }
