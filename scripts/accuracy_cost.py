@@ -243,7 +243,7 @@ def plot(df, F, fs):
         ax.scatter(x[full], df[f"d{q}_bound95"][full], marker="o", s=40, c=np.where(df.meets[full], "tab:green", "tab:red"), zorder=3, label="full 50 ns")
         ax.scatter(x[~full], df[f"d{q}_bound95"][~full], marker="^", s=22, c=np.where(df.meets[~full], "tab:green", "tab:orange"), alpha=0.8, zorder=2, label="post-hoc steady stop")
         for xi, yi, lab, f in zip(x, df[f"d{q}_bound95"], df.setting, full):
-            if f or "5ns (0.02" in lab:
+            if f or "5ns (0.02" in lab or "20ns (0.02" in lab:
                 ax.annotate(lab.replace("paper (dt 5e-15)", "paper").replace(" + stop ", "\n+stop "), (xi, yi), fontsize=6.5,
                             xytext=(3, 3), textcoords="offset points")
         ctl = df.get("control", pd.Series(False, index=df.index)).fillna(False).astype(bool).values

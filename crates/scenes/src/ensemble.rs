@@ -586,30 +586,46 @@ fn execute<R: Recipe>(
         heads.push((p.out, p.plot));
         work.extend(p.tasks.into_iter().map(move |(seed, task)| (k, seed, task)));
     }
-    let results: Vec<(usize, u64, Outcome)> = pool.install(|| {
+    // Longest first (resumed members, whose cost is unknown, before all), one
+    // member per rayon task: members of unequal cost, as a study's fractions
+    // are, keep every thread busy to the end. The order of the results is
+    // restored below, so the outputs do not depend on it.
+    let mut work: Vec<(usize, (usize, u64, Task<R::Config>))> =
+        work.into_iter().enumerate().collect();
+    work.sort_by_key(|(_, (_, _, t))| {
+        std::cmp::Reverse(match t {
+            Task::Start(c) => c.total_steps(),
+            Task::Resume => u64::MAX,
+            Task::Done | Task::Other => 0,
+        })
+    });
+    let run_one = |k: usize, seed: u64, task: Task<R::Config>| -> (usize, u64, Outcome) {
+        let dir = member_dir(&heads[k].0, seed);
+        if opts.pause.requested() && runs(&task) {
+            // Not started: a later resume starts or resumes it as before.
+            return (k, seed, Outcome::Skipped);
+        }
+        let r = match task {
+            Task::Start(cfg) => R::launch(*cfg, &dir, &member_opts),
+            Task::Resume => R::relaunch(&dir, &member_opts),
+            Task::Done => return (k, seed, Outcome::Ran(Ok(()))),
+            Task::Other => return (k, seed, Outcome::Elsewhere),
+        };
+        let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+        opts.monitor.member_finished(n, mine);
+        (k, seed, Outcome::Ran(r.map(|_| ())))
+    };
+    let mut results: Vec<(usize, (usize, u64, Outcome))> = pool.install(|| {
         work.into_par_iter()
-            .map(|(k, seed, task)| {
-                let dir = member_dir(&heads[k].0, seed);
-                if opts.pause.requested() && runs(&task) {
-                    // Not started: a later resume starts or resumes it as before.
-                    return (k, seed, Outcome::Skipped);
-                }
-                let r = match task {
-                    Task::Start(cfg) => R::launch(*cfg, &dir, &member_opts),
-                    Task::Resume => R::relaunch(&dir, &member_opts),
-                    Task::Done => return (k, seed, Outcome::Ran(Ok(()))),
-                    Task::Other => return (k, seed, Outcome::Elsewhere),
-                };
-                let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                opts.monitor.member_finished(n, mine);
-                (k, seed, Outcome::Ran(r.map(|_| ())))
-            })
+            .with_max_len(1)
+            .map(|(i, (k, seed, task))| (i, run_one(k, seed, task)))
             .collect()
     });
+    results.sort_by_key(|r| r.0);
     opts.monitor.end();
     let wall = wall0.elapsed().as_secs_f64();
     let mut by_plan: Vec<Vec<(u64, Outcome)>> = heads.iter().map(|_| Vec::new()).collect();
-    for (k, seed, o) in results {
+    for (_, (k, seed, o)) in results {
         by_plan[k].push((seed, o));
     }
     heads

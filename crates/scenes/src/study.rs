@@ -77,19 +77,18 @@ impl Default for StudyCfg {
 
 /// The paper's Figure 8: 50 aggregates at 0, 70 and 100 % necks, with the
 /// settings chosen from measured accuracy against cost (docs/VALIDATION.md,
-/// *Figure 8 study*): 0 % at 10 times the paper's dt, 70 % at the paper's
-/// dt (the cheaper settings tried there shift the convexity by more than
-/// the study allows), 100 % at 4 times it with the slow forces every 5
-/// steps; each member stops once steady (a 20-ns window at 0 and 70 %,
-/// where the convexity creeps for tens of ns; 5 ns at 100 %, where nothing
-/// moves).
+/// *Figure 8 study*): 0 % at 10 times the paper's dt for the full 50 ns (a
+/// steady stop there cut runs whose 2D convexity still crept); 70 % at the
+/// paper's dt (the cheaper settings tried there miss the study's bounds),
+/// stopped once steady over 20 ns; 100 % at 4 times the paper's dt with the
+/// slow forces every 5 steps, stopped once steady over 5 ns (nothing moves).
 pub fn figure8() -> StudyCfg {
-    let fast = |necking, dt, slow_every, steady_window| FractionSettings {
+    let settings = |necking, dt, slow_every, steady: Option<f64>| FractionSettings {
         necking,
         dt,
         slow_every,
-        until_steady: true,
-        steady_window,
+        until_steady: steady.is_some(),
+        steady_window: steady.unwrap_or(2e-8),
         coordination_tolerance: 0.02,
         convexity_tolerance: 0.005,
     };
@@ -99,9 +98,9 @@ pub fn figure8() -> StudyCfg {
         seeds: "1-50".into(),
         paper_settings: false,
         fast: vec![
-            fast(0.0, 5e-14, 1, 2e-8),
-            fast(0.7, PAPER_DT, 1, 2e-8),
-            fast(1.0, 2e-14, 5, 5e-9),
+            settings(0.0, 5e-14, 1, None),
+            settings(0.7, PAPER_DT, 1, Some(2e-8)),
+            settings(1.0, 2e-14, 5, Some(5e-9)),
         ],
     }
 }
