@@ -176,7 +176,10 @@ def test_ctrl_c_pauses_a_run_and_resume_continues_it(tmp_path):
     out = tmp_path / "long"
     code = (
         "import soot_dem\n"
-        f"soot_dem.restructure(n=30, duration=4e-9, out={str(out)!r})\n"
+        # 800,000 steps of 150 particles: seconds, so the signal 0.3 s after the
+        # start lands inside the run on any machine (30 particles finished first
+        # on a loaded one).
+        f"soot_dem.restructure(n=150, duration=4e-9, out={str(out)!r})\n"
     )
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
