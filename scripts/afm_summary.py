@@ -54,6 +54,13 @@ def members(d):
     return found if found else [d]
 
 
+def complete(m):
+    """Whether the run in m finished (a paused run's files hold a partial curve)."""
+    f = os.path.join(m, "summary.json")
+    return os.path.exists(f) and json.load(open(f))["stop"]["complete"] and \
+        os.path.exists(os.path.join(m, "force_curve.csv"))
+
+
 def seed_of(m):
     return int(m.rsplit("-", 1)[1]) if os.path.basename(m).startswith("seed-") else 0
 
@@ -180,7 +187,7 @@ def indent(dirs):
     w.writerow(["run", "seed", "n", "tip_particle"] + QUANTITIES)
     summary = []
     for d in dirs:
-        rows = [read_curve(m) for m in members(d) if os.path.exists(os.path.join(m, "force_curve.csv"))]
+        rows = [read_curve(m) for m in members(d) if complete(m)]
         for r in rows:
             w.writerow([d, r["seed"], r["n"], r["tip_particle"]] + [
                 f"{r[q]:.4f}" if isinstance(r[q], float) else r[q] for q in QUANTITIES])
@@ -196,10 +203,8 @@ def indent(dirs):
 
 
 def paired(a, b):
-    ra = {r["seed"]: r for r in (read_curve(m) for m in members(a)
-                                 if os.path.exists(os.path.join(m, "force_curve.csv")))}
-    rb = {r["seed"]: r for r in (read_curve(m) for m in members(b)
-                                 if os.path.exists(os.path.join(m, "force_curve.csv")))}
+    ra = {r["seed"]: r for r in (read_curve(m) for m in members(a) if complete(m))}
+    rb = {r["seed"]: r for r in (read_curve(m) for m in members(b) if complete(m))}
     seeds = sorted(set(ra) & set(rb))
     w = csv.writer(sys.stdout)
     w.writerow(["seed"] + [f"d_{q}" for q in QUANTITIES])

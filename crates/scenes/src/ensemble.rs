@@ -590,9 +590,8 @@ fn execute<R: Recipe>(
     // member per rayon task: members of unequal cost, as a study's fractions
     // are, keep every thread busy to the end. The order of the results is
     // restored below, so the outputs do not depend on it.
-    let mut work: Vec<(usize, (usize, u64, Task<R::Config>))> =
-        work.into_iter().enumerate().collect();
-    work.sort_by_key(|(_, (_, _, t))| {
+    let mut work: Vec<_> = work.into_iter().enumerate().collect();
+    work.sort_by_key(|(_, (_, _, t)): &(usize, (usize, u64, Task<R::Config>))| {
         std::cmp::Reverse(match t {
             Task::Start(c) => c.total_steps(),
             Task::Resume => u64::MAX,
