@@ -84,7 +84,8 @@ pub struct Args {
     /// and 100 % necks, each fraction with the settings chosen for it from
     /// measured accuracy (docs/VALIDATION.md), summarised in study.csv,
     /// study.json and figure8.png (the paper's Figure 8 a-d, with its values).
-    /// A [study] section of --config sets the fractions, seeds and settings.
+    /// A [study] section of --config sets the fractions, seeds and settings
+    /// (examples/figure8_fast.toml: a third of the time, less accurate at 70 %).
     #[arg(long, value_name = "NAME", conflicts_with_all = ["necking", "seed", "resume", "member_of"])]
     pub study: Option<String>,
     /// With --study: the paper's dt (5e-15 s) and duration (5e-8 s) for every
