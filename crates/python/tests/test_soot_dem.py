@@ -175,11 +175,15 @@ def test_an_array_aggregate_deposits_and_indents(tmp_path):
 def test_ctrl_c_pauses_a_run_and_resume_continues_it(tmp_path):
     out = tmp_path / "long"
     code = (
+        # A process started in the background of a script inherits SIGINT
+        # ignored, and Python then installs no KeyboardInterrupt handler: give
+        # the child the handler a shell or a notebook has.
+        "import signal\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "import soot_dem\n"
-        # 800,000 steps of 150 particles: seconds, so the signal 0.3 s after the
-        # start lands inside the run on any machine (30 particles finished first
-        # on a loaded one).
-        f"soot_dem.restructure(n=150, duration=4e-9, out={str(out)!r})\n"
+        # 400,000 steps of 150 particles: seconds, so the signal 0.3 s after
+        # the start lands inside the run.
+        f"soot_dem.restructure(n=150, duration=2e-9, out={str(out)!r})\n"
     )
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
@@ -195,4 +199,4 @@ def test_ctrl_c_pauses_a_run_and_resume_continues_it(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["stop"]["reason"] == "interrupted"
     r = soot_dem.resume(out)
-    assert r["stop"] == "duration" and r["summary"]["steps"] == 800_000
+    assert r["stop"] == "duration" and r["summary"]["steps"] == 400_000
