@@ -560,6 +560,26 @@ enum Input {
     Array(Vec<Vec3>, Vec<f64>),
 }
 
+impl Input {
+    /// The aggregate file the configuration names: the file itself, or the
+    /// `input.csv` an array is written to in the run directory.
+    fn config_path(&self) -> Option<PathBuf> {
+        match self {
+            Input::File(p) => Some(p.clone()),
+            Input::Array(..) => Some(PathBuf::from("input.csv")),
+            Input::None => None,
+        }
+    }
+
+    /// The positions and radii of an array input.
+    fn into_array(self) -> Option<(Vec<Vec3>, Vec<f64>)> {
+        match self {
+            Input::Array(p, r) => Some((p, r)),
+            _ => None,
+        }
+    }
+}
+
 fn input(aggregate: Option<&Bound<'_, PyAny>>) -> PyResult<Input> {
     let Some(a) = aggregate.filter(|a| !a.is_none()) else {
         return Ok(Input::None);
@@ -629,11 +649,7 @@ fn restructure<'py>(
         n,
         df,
         kf,
-        aggregate: match &input {
-            Input::File(p) => Some(p.clone()),
-            Input::Array(..) => Some(PathBuf::from("input.csv")),
-            Input::None => None,
-        },
+        aggregate: input.config_path(),
         samples,
         vtk_every,
         checkpoint_every,
@@ -641,10 +657,7 @@ fn restructure<'py>(
         until_steady,
     });
     let cfg = cfg.resolve().map_err(invalid)?;
-    let array = match input {
-        Input::Array(p, r) => Some((p, r)),
-        _ => None,
-    };
+    let array = input.into_array();
     run_scene::<Restructure>(
         py,
         cfg,
@@ -707,11 +720,7 @@ fn deposit<'py>(
         n,
         df,
         kf,
-        aggregate: match &input {
-            Input::File(p) => Some(p.clone()),
-            Input::Array(..) => Some(PathBuf::from("input.csv")),
-            Input::None => None,
-        },
+        aggregate: input.config_path(),
         samples,
         vtk_every,
         checkpoint_every,
@@ -719,10 +728,7 @@ fn deposit<'py>(
         until_steady,
     });
     let cfg = cfg.resolve().map_err(invalid)?;
-    let array = match input {
-        Input::Array(p, r) => Some((p, r)),
-        _ => None,
-    };
+    let array = input.into_array();
     run_scene::<Deposit>(
         py,
         cfg,
@@ -797,11 +803,7 @@ fn indent<'py>(
         n,
         df,
         kf,
-        aggregate: match &input {
-            Input::File(p) => Some(p.clone()),
-            Input::Array(..) => Some(PathBuf::from("input.csv")),
-            Input::None => None,
-        },
+        aggregate: input.config_path(),
         force_samples,
         samples,
         vtk_every,
@@ -809,10 +811,7 @@ fn indent<'py>(
         plot,
     });
     let cfg = cfg.resolve().map_err(invalid)?;
-    let array = match input {
-        Input::Array(p, r) => Some((p, r)),
-        _ => None,
-    };
+    let array = input.into_array();
     run_scene::<Indent>(
         py,
         cfg,
