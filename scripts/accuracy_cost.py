@@ -200,12 +200,12 @@ def analyse(F):
                     key = f"{q}_at{t_at * 1e9:g}ns"
                     r[f"d{key}_mean"] = mean; r[f"d{key}_sd"] = sd; r[f"d{key}_bound95"] = b
             rows.append(r)
-    # Round-off controls: RUNS_DIR/ctl{f}_{label}_perturbed is setting F{f}_{label} rerun with dt
-    # changed in the 13th digit; its paired differences from that setting are chaos alone, the
+    # Round-off controls: RUNS_DIR/ctl{f}_{label}_perturbed (and its `b` dir of more seeds) is setting
+    # F{f}_{label} rerun with dt changed in the 13th digit; its paired differences from that setting are chaos alone, the
     # spread an unbiased setting shows against the reference.
     for cdir in sorted(glob.glob(f"{RUNS}/ctl{tag[1:]}_*_perturbed")):
         label_ = os.path.basename(cdir)[len(f"ctl{tag[1:]}_"):-len("_perturbed")]
-        base, ctl = load(f"{tag}_{label_}"), load_dir(cdir)
+        base, ctl = load(f"{tag}_{label_}"), load(os.path.basename(cdir))
         seeds = sorted(set(base) & set(ctl))
         if len(seeds) < 3:
             continue

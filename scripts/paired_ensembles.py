@@ -101,8 +101,10 @@ def main(argv):
             se = sd / math.sqrt(len(d))
             below = sum(1 for x in d if x < 0)
             ratio = sd / sa if sa > 0 else float("nan")
+            # Identical members (B a copy of A, or a quantity that cannot move) have sd 0.
+            in_se = f"{md / se:+.1f} se" if se > 0 else ("identical" if md == 0 else "sd 0")
             print(f"  {label:13s} A {ma:.4f} ± {ha:.4f}   B {mb:.4f} ± {hb:.4f}   "
-                  f"B-A {md:+.4f} ± {hd:.4f} ({md / se:+.1f} se, B<A in {below}/{len(d)}, "
+                  f"B-A {md:+.4f} ± {hd:.4f} ({in_se}, B<A in {below}/{len(d)}, "
                   f"sd(B-A)/sd(A) {ratio:.2f})")
 
 
