@@ -36,21 +36,25 @@ enum Command {
     /// Coordination number, convexity and fractal parameters of aggregates.
     Analyze(analyze::Args),
     /// Recompute an ensemble's statistics (ensemble.csv, .json, the time
-    /// series and plot) from whatever members are complete; safe while members
-    /// still run (e.g. the tasks of a Slurm job array, --member-of).
+    /// series and plot), or a study's (study.csv, .json, figure8.png), from
+    /// whatever members are complete; safe while members still run (e.g. the
+    /// tasks of a Slurm job array, --member-of).
     Ensemble(EnsembleArgs),
 }
 
 /// Flags of `soot ensemble`.
 #[derive(clap::Args)]
 struct EnsembleArgs {
-    /// The ensemble's directory (the --out of its --seeds runs).
+    /// The ensemble's or study's directory (the --out of its runs).
     dir: std::path::PathBuf,
 }
 
 /// `soot ensemble DIR`, for the scene the manifest names.
 fn ensemble(a: EnsembleArgs) -> Result<(), output::CliError> {
     let dir = &a.dir;
+    if scenes::study::is_study(dir) {
+        return restructure::print_study(&scenes::study::collect(dir)?);
+    }
     match scenes::ensemble::scene_of(dir).as_deref() {
         Some("restructure") => scene::collect::<scenes::restructure::Restructure>(dir),
         Some("deposit") => scene::collect::<scenes::deposit::Deposit>(dir),

@@ -86,7 +86,7 @@ pub struct Args {
     /// study.json and figure8.png (the paper's Figure 8 a-d, with its values).
     /// A [study] section of --config sets the fractions, seeds and settings
     /// (examples/figure8_fast.toml: a third of the time, less accurate at 70 %).
-    #[arg(long, value_name = "NAME", conflicts_with_all = ["necking", "seed", "resume", "member_of"])]
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["necking", "seed", "resume"])]
     pub study: Option<String>,
     /// With --study: the paper's dt (5e-15 s) and duration (5e-8 s) for every
     /// member, without an early stop.
@@ -214,6 +214,10 @@ fn study(
         print!("{}", base.to_toml());
         return Ok(());
     }
+    let part = match common.member_of {
+        Some(spec) => ensemble::Part::parse(spec).map_err(CliError::usage)?,
+        None => ensemble::Part::WHOLE,
+    };
     let out = match common.out {
         Some(d) => d.to_path_buf(),
         None => scenes::files::new_numbered_dir(
@@ -221,7 +225,7 @@ fn study(
             &format!("study-{}", study.name),
         )?,
     };
-    let report = scenes::study::run(study, base, &out, common.jobs()?, opts)?;
+    let report = scenes::study::run(study, base, &out, part, common.jobs()?, opts)?;
     print_study(&report)
 }
 
@@ -236,7 +240,7 @@ fn toml_study(study: &scenes::study::StudyCfg) -> String {
 
 /// Print a study's outcome: each fraction's terminal values; failures and
 /// a pause as an ensemble's are.
-fn print_study(r: &scenes::study::StudyReport) -> Result<(), CliError> {
+pub fn print_study(r: &scenes::study::StudyReport) -> Result<(), CliError> {
     let show = |e: &scenes::ensemble::EnsembleReport, q: &str| {
         e.statistic("final", q).map_or("-".to_string(), |s| {
             if s.n >= 2 {
@@ -263,16 +267,30 @@ fn print_study(r: &scenes::study::StudyReport) -> Result<(), CliError> {
             show(e, "convexity_3d"),
             show(e, "convexity_2d"),
         );
+        if !e.pending.is_empty() {
+            println!(
+                "    {} pending (running elsewhere, or not started)",
+                e.pending.len()
+            );
+        }
         failed += e.failures.len();
         paused |= e.interrupted;
     }
     println!("wrote {} in {}", r.written.join(", "), r.dir.display());
+    if r.part.is_some() {
+        println!(
+            "  this process's share; `soot ensemble {}` gathers the study from every share",
+            r.dir.display()
+        );
+    }
     if paused {
+        // A job array's task continues by the same command, a whole study by --resume.
+        let how = match r.part {
+            Some(_) => "submit the same command (the same --member-of) again".to_string(),
+            None => format!("soot restructure --resume {}", r.dir.display()),
+        };
         return Err(CliError::with_code(
-            format!(
-                "interrupted: continue with soot restructure --resume {}",
-                r.dir.display()
-            ),
+            format!("interrupted: continue with {how}"),
             crate::interrupt::EXIT_CODE,
         ));
     }

@@ -25,8 +25,9 @@ pub struct RunArgs {
     /// the shared --out DIR, so that a job array of M tasks covers it (one
     /// task per value of K). Members already complete are kept, those with a
     /// checkpoint resume: submit the same command again after a time limit.
-    /// `soot ensemble DIR` gathers the statistics at any time.
-    #[arg(long, value_name = "K/M", requires_all = ["seeds", "out"])]
+    /// `soot ensemble DIR` gathers the statistics at any time. With --seeds
+    /// (an ensemble) or a study (`soot restructure --study`).
+    #[arg(long, value_name = "K/M", requires = "out")]
     pub member_of: Option<String>,
     /// Output directory (default: a new folder under runs/).
     #[arg(long, value_name = "DIR", conflicts_with = "resume")]
@@ -143,6 +144,11 @@ pub fn run_one<R: Recipe>(
     common: &Common,
     opts: &RunOptions,
 ) -> Result<RunReport, CliError> {
+    if common.member_of.is_some() {
+        return Err(CliError::usage(
+            "--member-of shares an ensemble between processes: it needs --seeds",
+        ));
+    }
     common.note_jobs();
     // Everything that can be checked without the aggregate is checked before a folder is made.
     let (out, created) = common.out_dir(&R::dir_stem(&cfg, None))?;

@@ -159,3 +159,83 @@ fn bad_studies_are_refused_and_overwrite_nothing() {
         members
     );
 }
+
+/// study.csv without its wall_seconds column (the only one that depends on
+/// when and where a member ran).
+fn without_wall(csv: &[u8]) -> Vec<String> {
+    let text = String::from_utf8_lossy(csv);
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let wall = header.iter().position(|h| *h == "wall_seconds").unwrap();
+    text.lines()
+        .map(|l| {
+            let mut cells: Vec<&str> = l.split(',').collect();
+            cells.remove(wall);
+            cells.join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn a_study_shared_between_processes_is_the_study_run_whole() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    ok(&small(&whole, &["--seeds", "1-3"]));
+    let shared = tmp.path().join("shared");
+    // The first of two tasks: its members only; the others are pending.
+    let o = small(&shared, &["--seeds", "1-3", "--member-of", "0/2"]);
+    ok(&o);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("0 % necks: 2 of 3 complete") && text.contains("1 pending"),
+        "{text}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(shared.join("study.json")).unwrap()).unwrap();
+    assert_eq!(json["fractions"][0]["complete"], 2);
+    ok(&small(&shared, &["--seeds", "1-3", "--member-of", "1/2"]));
+    // Gathered, the shares make the study run whole: the same rows and members.
+    let o = soot(&["ensemble", shared.to_str().unwrap()], tmp.path());
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("100 % necks: 3 of 3 complete"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert_eq!(
+        without_wall(&std::fs::read(shared.join("study.csv")).unwrap()),
+        without_wall(&std::fs::read(whole.join("study.csv")).unwrap())
+    );
+    for f in [
+        "necking-0.7/seed-2/timeseries.csv",
+        "necking-0/seed-3/final.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(shared.join(f)).unwrap(),
+            std::fs::read(whole.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // A share of another study in the same directory is refused.
+    refused(
+        &small(
+            &shared,
+            &[
+                "--seeds",
+                "1-3",
+                "--member-of",
+                "0/2",
+                "--duration",
+                "2e-11",
+            ],
+        ),
+        "holds a study of another configuration",
+    );
+    // --member-of needs an ensemble or a study.
+    refused(
+        &soot(
+            &["restructure", "--member-of", "0/2", "--out", "x", "--quiet"],
+            tmp.path(),
+        ),
+        "--member-of shares an ensemble between processes: it needs --seeds",
+    );
+}

@@ -231,15 +231,21 @@ pub struct StudyReport {
     pub written: Vec<String>,
     /// Wall time of this invocation, s.
     pub wall: f64,
+    /// This process's share of the members (`--member-of`), if not all.
+    pub part: Option<Part>,
 }
 
-/// Run (or continue) `study` over `base` in `out`: a directory holding
-/// another study's manifest is refused, one holding this study's is continued
-/// (complete members kept, paused ones resumed).
+/// Run (or continue) `part` of `study` over `base` in `out`: a directory
+/// holding another study's manifest is refused, one holding this study's is
+/// continued (complete members kept, paused ones resumed). A part takes the
+/// same positions of every fraction's seed list, so the processes of a job
+/// array share out each fraction; they need no coordination, as an
+/// ensemble's parts need none ([`ensemble::start_part`]).
 pub fn run(
     study: StudyCfg,
     base: Config,
     out: &Path,
+    part: Part,
     jobs: usize,
     opts: &RunOptions,
 ) -> Result<StudyReport, SceneError> {
@@ -284,7 +290,7 @@ pub fn run(
         parts.push((
             fraction_dir(out, f),
             members(&study, &base, f, &seeds)?,
-            Part::WHOLE,
+            part,
         ));
     }
     let reports = ensemble::run_parts::<Restructure>(parts, jobs, opts)?;
@@ -296,6 +302,26 @@ pub fn run(
         fractions,
         written,
         wall: started.elapsed().as_secs_f64(),
+        part: (part != Part::WHOLE).then_some(part),
+    })
+}
+
+/// Recompute the study files of `out` from whatever members are complete,
+/// running nothing (`soot ensemble DIR`): safe while parts still run.
+pub fn collect(out: &Path) -> Result<StudyReport, SceneError> {
+    let (study, _) = read_manifest(out)?;
+    let mut fractions = Vec::with_capacity(study.necking.len());
+    for &f in &study.necking {
+        // Every process makes all the fractions' ensembles before it runs a member.
+        fractions.push((f, ensemble::collect::<Restructure>(&fraction_dir(out, f))?));
+    }
+    let written = write_outputs(&study, out, &fractions)?;
+    Ok(StudyReport {
+        dir: out.to_path_buf(),
+        fractions,
+        written,
+        wall: 0.0,
+        part: None,
     })
 }
 
@@ -306,6 +332,12 @@ pub fn is_study(dir: &Path) -> bool {
 
 /// Continue the study in `out` with the configuration it was started with.
 pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<StudyReport, SceneError> {
+    let (study, base) = read_manifest(out)?;
+    run(study, base, out, Part::WHOLE, jobs, opts)
+}
+
+/// The study and base configuration of the study in `out`.
+fn read_manifest(out: &Path) -> Result<(StudyCfg, Config), SceneError> {
     let path = out.join(MANIFEST);
     let text = std::fs::read_to_string(&path)
         .map_err(|e| SceneError::io(format!("cannot read {}: {e}", path.display())))?;
@@ -318,7 +350,7 @@ pub fn resume(out: &Path, jobs: usize, opts: &RunOptions) -> Result<StudyReport,
             path.display()
         ))
     })?;
-    run(m.study, base, out, jobs, opts)
+    Ok((m.study, base))
 }
 
 /// The paper's values (`../shared/reference/targets.md`): terminal
