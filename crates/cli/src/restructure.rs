@@ -184,7 +184,6 @@ fn study(
     common: &scene::Common,
     opts: &scenes::RunOptions,
 ) -> Result<(), CliError> {
-    let mut study = scenes::study::named(name)?;
     let (base, extras) = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -193,27 +192,20 @@ fn study(
         }
         None => (Config::default(), FileExtras::default()),
     };
-    match extras.study {
-        Some(table) => study = scenes::study::StudyCfg::from_table(table)?,
-        None => {
-            if let Some(f) = extras.necking_choices {
-                study.necking = f;
-            }
-            if let Some(k) = extras.ensemble {
-                study.seeds = format!("1-{k}");
-            }
-        }
-    }
-    if let Some(s) = &args.run.seeds {
-        study.seeds = s.clone();
-    }
-    study.paper_settings |= args.paper_settings;
+    let study = scenes::study::assemble(
+        name,
+        extras,
+        args.run.seeds.as_deref(),
+        args.paper_settings,
+    )?;
     let base = resolve_with_seed(args, &base, None)?;
     if args.run.print_config {
         print!("{}", toml_study(&study));
         print!("{}", base.to_toml());
         return Ok(());
     }
+    // Refuse a bad study before a folder is made for it.
+    study.check()?;
     let part = match common.member_of {
         Some(spec) => ensemble::Part::parse(spec).map_err(CliError::usage)?,
         None => ensemble::Part::WHOLE,

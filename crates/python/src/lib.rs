@@ -21,6 +21,8 @@ use scenes::{RunOptions, RunReport, SceneError, Stop};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
+mod study;
+
 type Vec3 = Vector3<f64>;
 
 /// A library error as the Python exception of its kind.
@@ -418,14 +420,16 @@ fn table<'py>(py: Python<'py>, path: &Path) -> PyResult<Bound<'py, PyAny>> {
     }
 }
 
-/// Run `f` (a scene) on a thread of its own with the GIL released, while
-/// this thread answers signals: Ctrl-C asks the run to pause (it writes its
-/// checkpoint) and is raised as KeyboardInterrupt once it has.
-fn run_detached(
+/// Run `f` (a scene or a study) on a thread of its own with the GIL
+/// released, while this thread answers signals: Ctrl-C asks the run to pause
+/// (it writes its checkpoint) and is raised as KeyboardInterrupt, with the
+/// message `paused` gives, once it has.
+fn run_detached<T: Send + 'static>(
     py: Python<'_>,
     pause: &scenes::PauseFlag,
-    f: impl FnOnce() -> Result<RunReport, SceneError> + Send + 'static,
-) -> PyResult<RunReport> {
+    f: impl FnOnce() -> Result<T, SceneError> + Send + 'static,
+    paused: impl Fn(&T) -> Option<String>,
+) -> PyResult<T> {
     let handle = std::thread::spawn(f);
     let mut interrupt: Option<PyErr> = None;
     while !handle.is_finished() {
@@ -440,17 +444,24 @@ fn run_detached(
         .map_err(|_| PyRuntimeError::new_err("the run panicked (a bug: please report it)"))?;
     let report = result.map_err(scene_err)?;
     if let Some(e) = interrupt {
-        if report.stop == Stop::Interrupted {
-            return Err(PyKeyboardInterrupt::new_err(format!(
-                "paused at step {}: its checkpoint is in {}; continue with soot_dem.resume({:?})",
-                report.step,
-                report.dir.display(),
-                report.dir.display().to_string()
-            )));
-        }
-        return Err(e);
+        return Err(match paused(&report) {
+            Some(message) => PyKeyboardInterrupt::new_err(message),
+            None => e,
+        });
     }
     Ok(report)
+}
+
+/// The KeyboardInterrupt message of a run that a Ctrl-C paused.
+fn run_paused(r: &RunReport) -> Option<String> {
+    (r.stop == Stop::Interrupted).then(|| {
+        format!(
+            "paused at step {}: its checkpoint is in {}; continue with soot_dem.resume({:?})",
+            r.step,
+            r.dir.display(),
+            r.dir.display().to_string()
+        )
+    })
 }
 
 /// The result of a run as a dict: its directory, scene, stop reason and
@@ -525,7 +536,7 @@ fn run_scene<'py, R: Recipe>(
         member: false,
     };
     let d = dir.clone();
-    let report = run_detached(py, &pause, move || R::launch(cfg, &d, &opts));
+    let report = run_detached(py, &pause, move || R::launch(cfg, &d, &opts), run_paused);
     // A refused start leaves nothing behind: not the input written for it,
     // nor a folder made for it.
     if matches!(&report, Err(e) if e.is_instance_of::<PyValueError>(py) || e.is_instance_of::<PyOSError>(py))
@@ -823,7 +834,8 @@ fn indent<'py>(
     )
 }
 
-/// Continue the paused run in `dir` (any scene), as `soot SCENE --resume DIR`.
+/// Continue the paused run or study in `dir` (any scene), as `soot SCENE
+/// --resume DIR`.
 #[pyfunction]
 #[pyo3(signature = (dir, *, force=false, max_steps=None))]
 fn resume<'py>(
@@ -832,6 +844,9 @@ fn resume<'py>(
     force: bool,
     max_steps: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    if scenes::study::is_study(&dir) {
+        return study::resume(py, dir, force, max_steps);
+    }
     let text = std::fs::read_to_string(dir.join("config.toml")).map_err(|e| {
         PyOSError::new_err(format!(
             "{}: no run to resume there (config.toml: {e})",
@@ -869,7 +884,7 @@ fn resume_scene<'py, R: Recipe>(
         member: false,
     };
     let d = dir.clone();
-    let report = run_detached(py, &pause, move || R::relaunch(&d, &opts))?;
+    let report = run_detached(py, &pause, move || R::relaunch(&d, &opts), run_paused)?;
     result(py, R::NAME, &report, &notes)
 }
 
@@ -899,6 +914,7 @@ fn soot_dem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(deposit, m)?)?;
     m.add_function(wrap_pyfunction!(indent, m)?)?;
     m.add_function(wrap_pyfunction!(resume, m)?)?;
+    m.add_function(wrap_pyfunction!(study::study, m)?)?;
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

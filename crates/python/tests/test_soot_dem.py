@@ -14,6 +14,7 @@ import sys
 import time
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import soot_dem
@@ -200,3 +201,28 @@ def test_ctrl_c_pauses_a_run_and_resume_continues_it(tmp_path):
     assert s["stop"]["reason"] == "interrupted"
     r = soot_dem.resume(out)
     assert r["stop"] == "duration" and r["summary"]["steps"] == 400_000
+
+
+def test_a_small_study_is_the_clis_and_resumes(tmp_path):
+    args = dict(seeds="1-2", n=15, duration=5e-11)
+    r = soot_dem.study("figure8", out=tmp_path / "py", jobs=1, **args)
+    fr = r["summary"]["fractions"]
+    assert [f["necking"] for f in fr] == [0.0, 0.7, 1.0]
+    assert all(f["complete"] == 2 for f in fr)
+    m = r["members"]
+    assert len(m) == 6 and set(m["status"]) == {"complete"}
+    assert pathlib.Path(r["figure"]).is_file()
+    # The CLI's study of the same flags: the same rows but for the wall times.
+    c = soot("restructure", "--study", "figure8", "--seeds", "1-2", "--n", 15, "--duration", 5e-11,
+             "--quiet", "--out", tmp_path / "cli")
+    assert c.returncode == 0, c.stderr
+    cli = pd.read_csv(tmp_path / "cli" / "study.csv")
+    assert cli.drop(columns="wall_seconds").equals(m.drop(columns="wall_seconds"))
+    # Resumed complete, it runs nothing and returns the same study.
+    again = soot_dem.resume(tmp_path / "py")
+    assert again["summary"]["fractions"] == fr
+    with pytest.raises(ValueError, match="no such study"):
+        soot_dem.study("figure9", out=tmp_path / "bad")
+    with pytest.raises(ValueError, match="study.seeds"):
+        soot_dem.study(seeds="3-1", out=tmp_path / "bad")
+    assert not (tmp_path / "bad").exists()

@@ -119,6 +119,35 @@ pub fn named(name: &str) -> Result<StudyCfg, SceneError> {
     }
 }
 
+/// The study `name` as a configuration file changes it: by its `[study]`
+/// table, or else by the reference file's study-level values (the list in
+/// `restructuring.necking`, `restructuring.ensemble` aggregates per
+/// fraction); then `seeds` and `paper_settings` as the caller gives them.
+pub fn assemble(
+    name: &str,
+    extras: crate::config::FileExtras,
+    seeds: Option<&str>,
+    paper_settings: bool,
+) -> Result<StudyCfg, SceneError> {
+    let mut study = named(name)?;
+    match extras.study {
+        Some(table) => study = StudyCfg::from_table(table)?,
+        None => {
+            if let Some(f) = extras.necking_choices {
+                study.necking = f;
+            }
+            if let Some(k) = extras.ensemble {
+                study.seeds = format!("1-{k}");
+            }
+        }
+    }
+    if let Some(s) = seeds {
+        study.seeds = s.to_string();
+    }
+    study.paper_settings |= paper_settings;
+    Ok(study)
+}
+
 impl StudyCfg {
     /// A study from a `[study]` table over the named one.
     pub fn from_table(t: toml::Table) -> Result<Self, SceneError> {
