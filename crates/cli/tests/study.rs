@@ -239,3 +239,41 @@ fn a_study_shared_between_processes_is_the_study_run_whole() {
         "--member-of shares an ensemble between processes: it needs --seeds",
     );
 }
+
+#[test]
+fn the_example_study_configuration_reads_as_it_says() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let example = root.join("examples/figure8_fractions.toml");
+    let tmp = tempfile::tempdir().unwrap();
+    let study_of = |extra: &[&str]| -> toml::Value {
+        let mut a = vec!["restructure", "--study", "figure8", "--print-config"];
+        a.extend_from_slice(extra);
+        let o = soot(&a, tmp.path());
+        ok(&o);
+        let printed: toml::Table = toml::from_str(&String::from_utf8_lossy(&o.stdout)).unwrap();
+        printed["study"].clone()
+    };
+    let listed = study_of(&["--config", example.to_str().unwrap()]);
+    let default = study_of(&[]);
+    let necking: Vec<f64> = listed["necking"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_float().unwrap())
+        .collect();
+    assert_eq!(necking, [0.0, 0.3, 0.5, 0.7, 1.0]);
+    // The fractions it lists run the default study's settings; the others none.
+    let at = |s: &toml::Value, f: f64| {
+        s["fast"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["necking"].as_float() == Some(f))
+            .cloned()
+    };
+    for f in [0.0, 0.7, 1.0] {
+        assert_eq!(at(&listed, f), at(&default, f), "necking {f}");
+        assert!(at(&listed, f).is_some());
+    }
+    assert!(at(&listed, 0.3).is_none() && at(&listed, 0.5).is_none());
+}
