@@ -10,7 +10,8 @@ its fraction; the steady-state stop is also evaluated after the fact on every
 full run (the runner's rule, `--until-steady`, on the recorded time series).
 Writes OUT_DIR/accuracy_necking_{f}.csv and .png: per setting the mean, sd and
 95 % bound (|mean| + t * sd / sqrt(n)) of the paired differences of terminal c,
-3D and 2D convexity and Rg/r, and the cost in core-seconds per member.
+3D and 2D convexity and Rg/r, how many of them are below and above zero, and
+the cost in core-seconds per member.
 
 Cost is the CPU time of each member, read from RUNS_DIR/../logs/cpumon*.log
 (lines "epoch pid utime_ticks stime_ticks out_dir", written every 2 s by a
@@ -118,7 +119,7 @@ def steady_stop_row(ts, window, ctol, xtol):
             return i
     return len(t) - 1
 
-EARLY = [5e-9, 1e-8]
+EARLY = [5e-9, 1e-8, 2e-8]
 
 
 def at_time(ts, t, q):
@@ -187,6 +188,8 @@ def analyse(F):
                 mean, b, sd = bound(d)
                 r[f"{q}_mean"] = np.mean([tv[s][q] for s in seeds])
                 r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
+                # A shift the bound cannot resolve may still show in its sign, aggregate by aggregate.
+                r[f"d{q}_below"] = int(sum(x < 0 for x in d)); r[f"d{q}_above"] = int(sum(x > 0 for x in d))
             r["meets"] = bool(all(r[f"d{q}_bound95"] <= TH[q] for q in TH)) and len(seeds) >= MIN_SEEDS
             # Early on the trajectories of one aggregate are still correlated, so a
             # systematic error of the setting shows there with a small sd (full runs only).
@@ -216,8 +219,10 @@ def analyse(F):
         tb = {s: terminal(base[s]) for s in seeds}
         tc = {s: terminal(ctl[s]) for s in seeds}
         for q in ["c", "cx3", "cx2", "rg"]:
-            mean, b, sd = bound([tc[s][q] - tb[s][q] for s in seeds])
+            d = [tc[s][q] - tb[s][q] for s in seeds]
+            mean, b, sd = bound(d)
             r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
+            r[f"d{q}_below"] = int(sum(x < 0 for x in d)); r[f"d{q}_above"] = int(sum(x > 0 for x in d))
             # The bound an unbiased setting would show with as many aggregates as the reference pairs.
             n_ref = len(reft)
             r["n_reference"] = n_ref
