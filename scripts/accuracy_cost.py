@@ -248,9 +248,13 @@ def plot(df, F, fs):
         ax.scatter(x[full], df[f"d{q}_bound95"][full], marker="o", s=40, c=np.where(df.meets[full], "tab:green", "tab:red"), zorder=3, label="full 50 ns")
         ax.scatter(x[~full], df[f"d{q}_bound95"][~full], marker="^", s=22, c=np.where(df.meets[~full], "tab:green", "tab:orange"), alpha=0.8, zorder=2, label="post-hoc steady stop")
         for xi, yi, lab, f in zip(x, df[f"d{q}_bound95"], df.setting, full):
-            if f or "5ns (0.02" in lab or "20ns (0.02" in lab:
-                ax.annotate(lab.replace("paper (dt 5e-15)", "paper").replace(" + stop ", "\n+stop "), (xi, yi), fontsize=6.5,
+            # Full runs and the 20-ns stop the study uses; the CSV has every stop.
+            if f:
+                ax.annotate(lab.replace("paper (dt 5e-15)", "paper"), (xi, yi), fontsize=6.5,
                             xytext=(3, 3), textcoords="offset points")
+            elif "20ns (0.02" in lab:
+                ax.annotate("20-ns stop", (xi, yi), fontsize=6, color="tab:orange",
+                            xytext=(3, -9), textcoords="offset points")
         ctl = df.get("control", pd.Series(False, index=df.index)).fillna(False).astype(bool).values
         if ctl.any():
             for k in np.flatnonzero(ctl):
@@ -270,7 +274,7 @@ def plot(df, F, fs):
         ax.set_ylabel("95 % bound of |paired difference| vs paper settings")
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3, which="both")
-    axes[0].legend(fontsize=7, loc="upper right")
+    axes[0].legend(fontsize=7, loc="center right")
     fig.suptitle(f"Necking fraction {F:g}: accuracy against cost, seeds paired with the paper's settings (green: meets all three bounds)")
     fig.tight_layout()
     fig.savefig(f"{DOCS}/accuracy_necking_{fs}.png", dpi=130)
