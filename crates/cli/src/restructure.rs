@@ -273,11 +273,7 @@ pub fn print_study(r: &scenes::study::StudyReport) -> Result<(), CliError> {
         );
     }
     if paused {
-        // A job array's task continues by the same command, a whole study by --resume.
-        let how = match r.part {
-            Some(_) => "submit the same command (the same --member-of) again".to_string(),
-            None => format!("soot restructure --resume {}", r.dir.display()),
-        };
+        let how = scene::continue_how(r.part.is_some(), "restructure", &r.dir);
         return Err(CliError::with_code(
             format!("interrupted: continue with {how}"),
             crate::interrupt::EXIT_CODE,

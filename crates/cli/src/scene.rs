@@ -286,6 +286,16 @@ pub fn collect<R: Recipe>(dir: &Path) -> Result<(), CliError> {
     print_ensemble::<R>(&report)
 }
 
+/// How paused members continue: a job array's task by the same command, an
+/// ensemble or study run whole by `soot SCENE --resume DIR`.
+pub fn continue_how(shared: bool, scene: &str, dir: &Path) -> String {
+    if shared {
+        "submit the same command (the same --member-of) again".to_string()
+    } else {
+        format!("soot {scene} --resume {}", dir.display())
+    }
+}
+
 /// Print an ensemble's outcome and statistics; failed members give the
 /// largest of their exit codes, a pause 130.
 pub fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
@@ -334,11 +344,7 @@ pub fn print_ensemble<R: Recipe>(r: &EnsembleReport) -> Result<(), CliError> {
             seed_list(&r.failures.iter().map(|f| f.0).collect::<Vec<_>>())
         );
     }
-    // A job array's task continues by the same command; an ensemble by --resume.
-    let how = match r.part {
-        Some(_) => "submit the same command (the same --member-of) again".to_string(),
-        None => format!("soot {} --resume {}", R::NAME, r.dir.display()),
-    };
+    let how = continue_how(r.part.is_some(), R::NAME, &r.dir);
     if !r.paused.is_empty() || !r.not_started.is_empty() {
         println!("  continue the paused members: {how}");
     }

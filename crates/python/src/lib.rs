@@ -464,6 +464,21 @@ fn run_paused(r: &RunReport) -> Option<String> {
     })
 }
 
+/// The options of a run or study started from Python: its notes kept for
+/// the result, a pause flag for Ctrl-C.
+fn options(force: bool, max_steps: Option<u64>) -> (RunOptions, Arc<Notes>) {
+    let notes = Arc::new(Notes::default());
+    let opts = RunOptions {
+        force,
+        max_steps,
+        log: true,
+        monitor: notes.clone(),
+        pause: scenes::PauseFlag::new(),
+        member: false,
+    };
+    (opts, notes)
+}
+
 /// The result of a run as a dict: its directory, scene, stop reason and
 /// message, `summary` (summary.json), `timeseries` (timeseries.csv) and,
 /// for an indentation, `force_curve` (force_curve.csv); `notes` the run said.
@@ -525,16 +540,8 @@ fn run_scene<'py, R: Recipe>(
         set_file(&mut cfg, file.clone());
         input_file = Some(file);
     }
-    let notes = Arc::new(Notes::default());
-    let pause = scenes::PauseFlag::new();
-    let opts = RunOptions {
-        force,
-        max_steps,
-        log: true,
-        monitor: notes.clone(),
-        pause: pause.clone(),
-        member: false,
-    };
+    let (opts, notes) = options(force, max_steps);
+    let pause = opts.pause.clone();
     let d = dir.clone();
     let report = run_detached(py, &pause, move || R::launch(cfg, &d, &opts), run_paused);
     // A refused start leaves nothing behind: not the input written for it,
@@ -873,16 +880,8 @@ fn resume_scene<'py, R: Recipe>(
     force: bool,
     max_steps: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let notes = Arc::new(Notes::default());
-    let pause = scenes::PauseFlag::new();
-    let opts = RunOptions {
-        force,
-        max_steps,
-        log: true,
-        monitor: notes.clone(),
-        pause: pause.clone(),
-        member: false,
-    };
+    let (opts, notes) = options(force, max_steps);
+    let pause = opts.pause.clone();
     let d = dir.clone();
     let report = run_detached(py, &pause, move || R::relaunch(&d, &opts), run_paused)?;
     result(py, R::NAME, &report, &notes)

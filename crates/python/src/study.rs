@@ -1,15 +1,13 @@
 //! `soot_dem.study`: a study (`soot restructure --study NAME`) from Python,
 //! its results as the dict of its files.
 
-use crate::{config_file, invalid, run_detached, scene_err, to_py, Notes};
+use crate::{config_file, invalid, options, run_detached, scene_err, to_py, Notes};
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use scenes::ensemble::Part;
 use scenes::study::StudyReport;
-use scenes::RunOptions;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// A study as `soot restructure --study NAME` runs it: `name` ("figure8"),
 /// `config` a TOML file (its `[study]` section sets the fractions, seeds and
@@ -41,8 +39,7 @@ pub fn study<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use scenes::restructure::{Config, Overrides};
     let (mut base, extras) = config_file::<Config>(config, scenes::restructure::parse_toml)?;
-    let study =
-        scenes::study::assemble(name, extras, seeds, paper_settings).map_err(scene_err)?;
+    let study = scenes::study::assemble(name, extras, seeds, paper_settings).map_err(scene_err)?;
     base.apply(&Overrides {
         n,
         df,
@@ -60,8 +57,10 @@ pub fn study<'py>(
     let jobs = threads(jobs)?;
     let out = match out {
         Some(d) => d,
-        None => scenes::files::new_numbered_dir(Path::new("runs"), &format!("study-{}", study.name))
-            .map_err(scene_err)?,
+        None => {
+            scenes::files::new_numbered_dir(Path::new("runs"), &format!("study-{}", study.name))
+                .map_err(scene_err)?
+        }
     };
     let (opts, notes) = options(force, max_steps);
     let pause = opts.pause.clone();
@@ -101,19 +100,6 @@ fn threads(jobs: Option<usize>) -> PyResult<usize> {
     }
 }
 
-fn options(force: bool, max_steps: Option<u64>) -> (RunOptions, Arc<Notes>) {
-    let notes = Arc::new(Notes::default());
-    let opts = RunOptions {
-        force,
-        max_steps,
-        log: true,
-        monitor: notes.clone(),
-        pause: scenes::PauseFlag::new(),
-        member: false,
-    };
-    (opts, notes)
-}
-
 /// The KeyboardInterrupt message of a study that a Ctrl-C paused.
 fn paused(r: &StudyReport) -> Option<String> {
     r.fractions.iter().any(|(_, e)| e.interrupted).then(|| {
@@ -125,11 +111,7 @@ fn paused(r: &StudyReport) -> Option<String> {
     })
 }
 
-fn result<'py>(
-    py: Python<'py>,
-    r: &StudyReport,
-    notes: &Notes,
-) -> PyResult<Bound<'py, PyDict>> {
+fn result<'py>(py: Python<'py>, r: &StudyReport, notes: &Notes) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("dir", r.dir.display().to_string())?;
     let path = r.dir.join("study.json");
