@@ -16,8 +16,8 @@ use crate::files::write_atomic;
 use crate::output::plot::{panels_png, PLOT_H, PLOT_W};
 use crate::output::Morph;
 use crate::runner::{self, Recipe, RunOptions, SceneConfig};
+use crate::schedule;
 use crate::SceneError;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -586,18 +586,6 @@ fn execute<R: Recipe>(
         heads.push((p.out, p.plot));
         work.extend(p.tasks.into_iter().map(move |(seed, task)| (k, seed, task)));
     }
-    // Longest first (resumed members, whose cost is unknown, before all), one
-    // member per rayon task: members of unequal cost, as a study's fractions
-    // are, keep every thread busy to the end. The order of the results is
-    // restored below, so the outputs do not depend on it.
-    let mut work: Vec<_> = work.into_iter().enumerate().collect();
-    work.sort_by_key(|(_, (_, _, t)): &(usize, (usize, u64, Task<R::Config>))| {
-        std::cmp::Reverse(match t {
-            Task::Start(c) => c.total_steps(),
-            Task::Resume => u64::MAX,
-            Task::Done | Task::Other => 0,
-        })
-    });
     let run_one = |k: usize, seed: u64, task: Task<R::Config>| -> (usize, u64, Outcome) {
         let dir = member_dir(&heads[k].0, seed);
         if opts.pause.requested() && runs(&task) {
@@ -614,17 +602,19 @@ fn execute<R: Recipe>(
         opts.monitor.member_finished(n, mine);
         (k, seed, Outcome::Ran(r.map(|_| ())))
     };
-    let mut results: Vec<(usize, (usize, u64, Outcome))> = pool.install(|| {
-        work.into_par_iter()
-            .with_max_len(1)
-            .map(|(i, (k, seed, task))| (i, run_one(k, seed, task)))
-            .collect()
+    // Longest first, resumed members (whose cost is unknown) before all.
+    let cost = |(_, _, t): &(usize, u64, Task<R::Config>)| match t {
+        Task::Start(c) => c.total_steps(),
+        Task::Resume => u64::MAX,
+        Task::Done | Task::Other => 0,
+    };
+    let results = schedule::longest_first(&pool, jobs, work, cost, |(k, seed, task)| {
+        run_one(k, seed, task)
     });
-    results.sort_by_key(|r| r.0);
     opts.monitor.end();
     let wall = wall0.elapsed().as_secs_f64();
     let mut by_plan: Vec<Vec<(u64, Outcome)>> = heads.iter().map(|_| Vec::new()).collect();
-    for (_, (k, seed, o)) in results {
+    for (k, seed, o) in results {
         by_plan[k].push((seed, o));
     }
     heads

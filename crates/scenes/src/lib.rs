@@ -24,6 +24,7 @@ pub mod indent;
 pub mod output;
 pub mod restructure;
 pub mod runner;
+mod schedule;
 pub mod study;
 pub mod surfaces;
 
