@@ -254,7 +254,12 @@ pub fn panels_png(
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK)
                     .label_font(("sans-serif", 15))
-                    .position(SeriesLabelPosition::LowerRight)
+                    .position(legend_corner(
+                        panel,
+                        (xlo, xhi),
+                        (lo, hi),
+                        area.dim_in_pixel(),
+                    ))
                     .draw()
                     .map_err(|e| e.to_string())?;
             }
@@ -262,6 +267,77 @@ pub fn panels_png(
         root.present().map_err(|e| e.to_string())?;
     }
     encode_png(&rgb, w, h)
+}
+
+/// The corner (or side) of the plot whose legend box covers the fewest
+/// drawn values (curve samples, band edges, points and error-bar ends), the
+/// lower right on a tie: a legend must not hide data, such as a study's
+/// 100 % point.
+/// The box's size is estimated from the entries and the longest label.
+fn legend_corner(
+    p: &Panel,
+    (xlo, xhi): (f64, f64),
+    (lo, hi): (f64, f64),
+    (w, h): (u32, u32),
+) -> plotters::chart::SeriesLabelPosition {
+    use plotters::chart::SeriesLabelPosition as Pos;
+    let entries = p.curves.len() + p.points.len();
+    let longest = p
+        .curves
+        .iter()
+        .map(|c| c.name.chars().count())
+        .chain(p.points.iter().map(|q| q.name.chars().count()))
+        .max()
+        .unwrap_or(0);
+    // Plot area without the margins and label areas of `panels_png`.
+    let (pw, ph) = ((w as f64 - 100.0).max(1.0), (h as f64 - 70.0).max(1.0));
+    let bw = ((longest as f64 * 8.0 + 60.0) / pw).min(1.0);
+    let bh = ((entries as f64 * 20.0 + 25.0) / ph).min(1.0);
+    let (sx, sy) = (
+        (xhi - xlo).max(f64::MIN_POSITIVE),
+        (hi - lo).max(f64::MIN_POSITIVE),
+    );
+    let mut at: Vec<(f64, f64)> = Vec::new();
+    for c in &p.curves {
+        for (k, &y) in c.y.iter().enumerate() {
+            let x = p.x.get(k).copied().unwrap_or(f64::NAN);
+            let b = c.band.as_ref().map_or(0.0, |b| b[k]);
+            let b = if b.is_finite() { b } else { 0.0 };
+            at.extend([(x, y), (x, y - b), (x, y + b)]);
+        }
+    }
+    for q in &p.points {
+        for &(x, y, e) in &q.xy {
+            let e = if e.is_finite() { e } else { 0.0 };
+            at.extend([(x, y), (x, y - e), (x, y + e)]);
+        }
+    }
+    // Vertical placement: 0 lower, 1 middle, 2 upper.
+    let covered = |right: bool, level: u8| {
+        let (v0, v1) = match level {
+            0 => (0.0, bh),
+            1 => (0.5 - 0.5 * bh, 0.5 + 0.5 * bh),
+            _ => (1.0 - bh, 1.0),
+        };
+        at.iter()
+            .filter(|(x, y)| {
+                let (u, v) = ((x - xlo) / sx, (y - lo) / sy);
+                let inx = if right { u >= 1.0 - bw } else { u <= bw };
+                inx && (v0..=v1).contains(&v)
+            })
+            .count()
+    };
+    [
+        (Pos::LowerRight, true, 0),
+        (Pos::UpperRight, true, 2),
+        (Pos::UpperLeft, false, 2),
+        (Pos::LowerLeft, false, 0),
+        (Pos::MiddleRight, true, 1),
+        (Pos::MiddleLeft, false, 1),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, right, level)| covered(right, level))
+    .map_or(Pos::LowerRight, |(pos, _, _)| pos)
 }
 
 fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
@@ -291,6 +367,53 @@ mod tests {
             }],
             x,
         }
+    }
+
+    #[test]
+    fn the_legend_leaves_the_corners_that_hold_data() {
+        use plotters::chart::SeriesLabelPosition as Pos;
+        let pts = |xy: Vec<(f64, f64, f64)>| Points {
+            name: "this study (mean, 95 % interval)".into(),
+            color: BLUE,
+            xy,
+            hollow: false,
+        };
+        // A study's terminal c: high at 0 %, low at 100 %, as in Figure 8 b.
+        let mut panel = Panel {
+            points: vec![pts(vec![
+                (0.0, 4.7, 0.03),
+                (70.0, 3.1, 0.02),
+                (100.0, 2.0, 0.004),
+            ])],
+            ..Panel::default()
+        };
+        let pos = |p: &Panel| {
+            let (x, y) = ranges(p);
+            legend_corner(p, x, y, (800, 550))
+        };
+        assert!(matches!(pos(&panel), Pos::UpperRight), "{:?}", pos(&panel));
+        // Rising to the right: the lower right is free and is kept.
+        panel.points = vec![pts(vec![
+            (0.0, 2.0, 0.0),
+            (70.0, 3.1, 0.0),
+            (100.0, 4.7, 0.0),
+        ])];
+        assert!(matches!(pos(&panel), Pos::LowerRight), "{:?}", pos(&panel));
+        // A falling curve leaves the upper right and the lower left free.
+        let panel = Panel {
+            x: (0..100).map(f64::from).collect(),
+            curves: vec![Curve::new(
+                "c",
+                BLUE,
+                (0..100).map(|k| 100.0 - f64::from(k)).collect(),
+            )],
+            ..Panel::default()
+        };
+        assert!(
+            matches!(pos(&panel), Pos::UpperRight | Pos::LowerLeft),
+            "{:?}",
+            pos(&panel)
+        );
     }
 
     #[test]
