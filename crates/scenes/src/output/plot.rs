@@ -21,6 +21,12 @@ pub const PURPLE: (u8, u8, u8) = (148, 103, 189);
 /// Grey, for reference values.
 pub const GREY: (u8, u8, u8) = (90, 90, 90);
 
+/// A panel's margin, and the heights of its x and widths of its y labels,
+/// pixels (with text).
+const MARGIN: u32 = 15;
+const X_LABELS: u32 = 40;
+const Y_LABELS: u32 = 70;
+
 /// One curve of a panel: legend, colour, values at the panel's `x`, and for
 /// an ensemble the half-width of the band drawn around it (NaN where there
 /// is none). A faint curve is drawn thin and pale, behind the others.
@@ -152,9 +158,9 @@ pub fn panels_png(
         for (area, panel) in areas.iter().zip(panels) {
             let ((xlo, xhi), (lo, hi)) = ranges(panel);
             let mut b = ChartBuilder::on(area);
-            b.margin(15);
+            b.margin(MARGIN);
             if text {
-                b.x_label_area_size(40).y_label_area_size(70);
+                b.x_label_area_size(X_LABELS).y_label_area_size(Y_LABELS);
             } else {
                 b.x_label_area_size(5).y_label_area_size(5);
             }
@@ -289,8 +295,11 @@ fn legend_corner(
         .chain(p.points.iter().map(|q| q.name.chars().count()))
         .max()
         .unwrap_or(0);
-    // Plot area without the margins and label areas of `panels_png`.
-    let (pw, ph) = ((w as f64 - 100.0).max(1.0), (h as f64 - 70.0).max(1.0));
+    // The plot area: the panel without its margins and label areas.
+    let (pw, ph) = (
+        (f64::from(w) - f64::from(2 * MARGIN + Y_LABELS)).max(1.0),
+        (f64::from(h) - f64::from(2 * MARGIN + X_LABELS)).max(1.0),
+    );
     let bw = ((longest as f64 * 8.0 + 60.0) / pw).min(1.0);
     let bh = ((entries as f64 * 20.0 + 25.0) / ph).min(1.0);
     let (sx, sy) = (
