@@ -2,6 +2,7 @@
 """Accuracy against cost of the Figure 8 settings (docs/VALIDATION.md, *Figure 8 study*).
 
 Usage: python3 scripts/accuracy_cost.py RUNS_DIR OUT_DIR [--min-seeds N]
+           [--pairs F LABEL A_DIRS B_DIRS]...
 
 RUNS_DIR holds one `soot restructure --seeds ... --jobs 1` ensemble per setting:
 `ref_F{f}` at the paper's settings and `F{f}_{label}` for each candidate, f one
@@ -17,6 +18,11 @@ Cost is the CPU time of each member, read from RUNS_DIR/../logs/cpumon*.log
 (lines "epoch pid utime_ticks stime_ticks out_dir", written every 2 s by a
 monitor while the ensembles run, one process per ensemble); without those
 logs it is the member's wall_seconds. Needs numpy, pandas, scipy, matplotlib.
+
+--pairs adds to fraction F's table and chart (a star) setting LABEL over more
+aggregates: the members of the ensemble folders B_DIRS (comma-separated,
+pooled) paired by seed with those of A_DIRS, each at its last sample (a
+study's stopped members at their stop), costed by B's wall_seconds.
 """
 import json, os, sys, glob, re
 import numpy as np, pandas as pd
@@ -34,6 +40,7 @@ R = 14e-9
 SEEDS = list(range(1, 201))
 TH = {"c": 0.05, "cx3": 0.02, "cx2": 0.02}
 COLS = {"c": "coordination_number", "cx3": "convexity_3d", "cx2": "convexity_2d", "rg": "radius_of_gyration"}
+PAIRS = [sys.argv[k + 1:k + 5] for k, a in enumerate(sys.argv) if a == "--pairs"]
 STOPS = [(5e-9, 0.02, 0.005), (5e-9, 0.01, 0.0025), (1e-8, 0.02, 0.005), (1e-8, 0.01, 0.0025),
          (2e-8, 0.02, 0.005), (2e-8, 0.01, 0.0025)]
 
@@ -229,6 +236,29 @@ def analyse(F):
             r[f"d{q}_unbiased_bound95"] = stats.t.ppf(0.975, n_ref - 1) * sd / np.sqrt(n_ref)
         r["meets"] = False
         rows.append(r)
+    for f, lab, a_dirs, b_dirs in PAIRS:
+        if abs(float(f) - F) > 1e-12:
+            continue
+        a, b = {}, {}
+        for d in a_dirs.split(","):
+            a.update(load_dir(os.path.abspath(d)))
+        for d in b_dirs.split(","):
+            b.update(load_dir(os.path.abspath(d)))
+        seeds = sorted(set(a) & set(b))
+        ta = {s: terminal(a[s]) for s in seeds}
+        tb = {s: terminal(b[s]) for s in seeds}
+        r = dict(setting=f"{lab}, {len(seeds)} aggregates", run=b_dirs, dt=b[seeds[0]]["dt"],
+                 slow_every=b[seeds[0]]["K"], until_steady=False, n=len(seeds), wide=True,
+                 wall_s_per_member=np.mean([b[s]["wall"] for s in seeds]),
+                 cpu_s_per_member=np.mean([b[s]["wall"] for s in seeds]))
+        for q in ["c", "cx3", "cx2", "rg"]:
+            d = [tb[s][q] - ta[s][q] for s in seeds]
+            mean, bd, sd = bound(d)
+            r[f"{q}_mean"] = np.mean([tb[s][q] for s in seeds])
+            r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = bd
+            r[f"d{q}_below"] = int(sum(x < 0 for x in d)); r[f"d{q}_above"] = int(sum(x > 0 for x in d))
+        r["meets"] = bool(all(r[f"d{q}_bound95"] <= TH[q] for q in TH)) and len(seeds) >= MIN_SEEDS
+        rows.append(r)
     df = pd.DataFrame(rows)
     if df.empty:
         print(f"F={F}: nothing to pair yet"); return None
@@ -244,9 +274,17 @@ def plot(df, F, fs):
     if np.all(np.isnan(x)):
         x = df.wall_s_per_member.values
     for ax, q in zip(axes, ["c", "cx3", "cx2"]):
-        full = ~df.until_steady.values.astype(bool)
+        wide = df.get("wide", pd.Series(False, index=df.index)).fillna(False).astype(bool).values
+        full = ~df.until_steady.values.astype(bool) & ~wide
+        if wide.any():
+            ax.scatter(x[wide], df[f"d{q}_bound95"][wide], marker="*", s=160, zorder=4,
+                       c=np.where(df.meets[wide], "tab:green", "tab:red"), label="more aggregates (--pairs)")
+            for k in np.flatnonzero(wide):
+                ax.annotate(df.setting.values[k], (x[k], df[f"d{q}_bound95"].values[k]), fontsize=6.5,
+                            xytext=(4, -10), textcoords="offset points")
         ax.scatter(x[full], df[f"d{q}_bound95"][full], marker="o", s=40, c=np.where(df.meets[full], "tab:green", "tab:red"), zorder=3, label="full 50 ns")
-        ax.scatter(x[~full], df[f"d{q}_bound95"][~full], marker="^", s=22, c=np.where(df.meets[~full], "tab:green", "tab:orange"), alpha=0.8, zorder=2, label="post-hoc steady stop")
+        stop = ~full & ~wide
+        ax.scatter(x[stop], df[f"d{q}_bound95"][stop], marker="^", s=22, c=np.where(df.meets[stop], "tab:green", "tab:orange"), alpha=0.8, zorder=2, label="post-hoc steady stop")
         for xi, yi, lab, f in zip(x, df[f"d{q}_bound95"], df.setting, full):
             # Full runs and the 20-ns stop the study uses; the CSV has every stop.
             if f:

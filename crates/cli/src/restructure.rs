@@ -85,8 +85,7 @@ pub struct Args {
     /// measured accuracy (docs/VALIDATION.md), summarised in study.csv,
     /// study.json and figure8.png (the paper's Figure 8 a-d, with its values).
     /// A [study] section of --config sets the fractions, seeds and settings
-    /// (examples/figure8_fast.toml: a third of the time, less accurate at 70 %;
-    /// examples/figure8_fractions.toml: five fractions).
+    /// (examples/figure8_fractions.toml: five fractions).
     #[arg(long, value_name = "NAME", conflicts_with_all = ["necking", "seed", "resume"])]
     pub study: Option<String>,
     /// With --study: the paper's dt (5e-15 s) and duration (5e-8 s) for every

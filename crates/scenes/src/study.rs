@@ -78,10 +78,10 @@ impl Default for StudyCfg {
 /// The paper's Figure 8: 50 aggregates at 0, 70 and 100 % necks, with the
 /// settings chosen from measured accuracy against cost (docs/VALIDATION.md,
 /// *Figure 8 study*): 0 % at 10 times the paper's dt for the full 50 ns (a
-/// steady stop there cut runs whose 2D convexity still crept); 70 % at the
-/// paper's dt (the cheaper settings tried there miss the study's bounds),
-/// stopped once steady over 20 ns; 100 % at 4 times the paper's dt with the
-/// slow forces every 5 steps, stopped once steady over 5 ns (nothing moves).
+/// steady stop there cut runs whose 2D convexity still crept); 70 % at 4
+/// times the paper's dt with the slow forces every 5 steps, stopped once
+/// steady over 20 ns (within the study's bounds over 100 paired
+/// aggregates); 100 % the same but stopped over 5 ns (nothing moves).
 pub fn figure8() -> StudyCfg {
     let settings = |necking, dt, slow_every, steady: Option<f64>| FractionSettings {
         necking,
@@ -99,7 +99,7 @@ pub fn figure8() -> StudyCfg {
         paper_settings: false,
         fast: vec![
             settings(0.0, 5e-14, 1, None),
-            settings(0.7, PAPER_DT, 1, Some(2e-8)),
+            settings(0.7, 2e-14, 5, Some(2e-8)),
             settings(1.0, 2e-14, 5, Some(5e-9)),
         ],
     }
