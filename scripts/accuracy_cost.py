@@ -247,8 +247,8 @@ def analyse(F):
         seeds = sorted(set(a) & set(b))
         ta = {s: terminal(a[s]) for s in seeds}
         tb = {s: terminal(b[s]) for s in seeds}
-        r = dict(setting=f"{lab}, {len(seeds)} aggregates", run=b_dirs, dt=b[seeds[0]]["dt"],
-                 slow_every=b[seeds[0]]["K"], until_steady=False, n=len(seeds), wide=True,
+        r = dict(setting=f"{lab}, {len(seeds)} aggregates", run="--pairs", dt=b[seeds[0]]["dt"],
+                 slow_every=b[seeds[0]]["K"], until_steady=True, n=len(seeds), wide=True,
                  wall_s_per_member=np.mean([b[s]["wall"] for s in seeds]),
                  cpu_s_per_member=np.mean([b[s]["wall"] for s in seeds]))
         for q in ["c", "cx3", "cx2", "rg"]:

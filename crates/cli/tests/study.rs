@@ -277,3 +277,53 @@ fn the_example_study_configuration_reads_as_it_says() {
     }
     assert!(at(&listed, 0.3).is_none() && at(&listed, 0.5).is_none());
 }
+
+/// The two configurations docs/VALIDATION.md pairs at 70 % necks: the
+/// default's fraction alone, and the same seeds at the paper's dt.
+#[test]
+fn the_validation_configurations_run_what_the_docs_say() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let tmp = tempfile::tempdir().unwrap();
+    let study_of = |extra: &[&str]| -> toml::Value {
+        let mut a = vec!["restructure", "--study", "figure8", "--print-config"];
+        a.extend_from_slice(extra);
+        let o = soot(&a, tmp.path());
+        ok(&o);
+        let printed: toml::Table = toml::from_str(&String::from_utf8_lossy(&o.stdout)).unwrap();
+        printed["study"].clone()
+    };
+    let at_70 = |s: &toml::Value| {
+        s["fast"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["necking"].as_float() == Some(0.7))
+            .cloned()
+            .unwrap()
+    };
+    let default = study_of(&[]);
+    let config = |name: &str| root.join("docs/figure8").join(name);
+    let alone = study_of(&["--config", config("necking_0.7.toml").to_str().unwrap()]);
+    let refs = study_of(&[
+        "--config",
+        config("necking_0.7_paper_dt.toml").to_str().unwrap(),
+    ]);
+    for s in [&alone, &refs] {
+        assert_eq!(s["necking"].as_array().unwrap().len(), 1);
+        assert_eq!(s["necking"][0].as_float(), Some(0.7));
+    }
+    assert_eq!(at_70(&alone), at_70(&default));
+    // The references differ from the default only in dt and K.
+    let (r, d) = (at_70(&refs), at_70(&default));
+    assert_eq!(r["dt"].as_float(), Some(5e-15));
+    assert_eq!(r["slow_every"].as_integer(), Some(1));
+    for key in [
+        "until_steady",
+        "steady_window",
+        "coordination_tolerance",
+        "convexity_tolerance",
+    ] {
+        assert_eq!(r[key], d[key], "{key}");
+    }
+    assert_ne!(d["dt"].as_float(), Some(5e-15));
+}
