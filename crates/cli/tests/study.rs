@@ -240,19 +240,32 @@ fn a_study_shared_between_processes_is_the_study_run_whole() {
     );
 }
 
+/// The `[study]` table that `--study figure8 --print-config` prints with `extra` flags.
+fn study_of(extra: &[&str], cwd: &Path) -> toml::Value {
+    let mut a = vec!["restructure", "--study", "figure8", "--print-config"];
+    a.extend_from_slice(extra);
+    let o = soot(&a, cwd);
+    ok(&o);
+    let printed: toml::Table = toml::from_str(&String::from_utf8_lossy(&o.stdout)).unwrap();
+    printed["study"].clone()
+}
+
+/// The settings a printed study lists for necking fraction `f`.
+fn settings_at(study: &toml::Value, f: f64) -> Option<toml::Value> {
+    study["fast"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["necking"].as_float() == Some(f))
+        .cloned()
+}
+
 #[test]
 fn the_example_study_configuration_reads_as_it_says() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let example = root.join("examples/figure8_fractions.toml");
     let tmp = tempfile::tempdir().unwrap();
-    let study_of = |extra: &[&str]| -> toml::Value {
-        let mut a = vec!["restructure", "--study", "figure8", "--print-config"];
-        a.extend_from_slice(extra);
-        let o = soot(&a, tmp.path());
-        ok(&o);
-        let printed: toml::Table = toml::from_str(&String::from_utf8_lossy(&o.stdout)).unwrap();
-        printed["study"].clone()
-    };
+    let study_of = |extra: &[&str]| study_of(extra, tmp.path());
     let listed = study_of(&["--config", example.to_str().unwrap()]);
     let default = study_of(&[]);
     let necking: Vec<f64> = listed["necking"]
@@ -263,14 +276,7 @@ fn the_example_study_configuration_reads_as_it_says() {
         .collect();
     assert_eq!(necking, [0.0, 0.3, 0.5, 0.7, 1.0]);
     // The fractions it lists run the default study's settings; the others none.
-    let at = |s: &toml::Value, f: f64| {
-        s["fast"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["necking"].as_float() == Some(f))
-            .cloned()
-    };
+    let at = settings_at;
     for f in [0.0, 0.7, 1.0] {
         assert_eq!(at(&listed, f), at(&default, f), "necking {f}");
         assert!(at(&listed, f).is_some());
@@ -284,23 +290,8 @@ fn the_example_study_configuration_reads_as_it_says() {
 fn the_validation_configurations_run_what_the_docs_say() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let tmp = tempfile::tempdir().unwrap();
-    let study_of = |extra: &[&str]| -> toml::Value {
-        let mut a = vec!["restructure", "--study", "figure8", "--print-config"];
-        a.extend_from_slice(extra);
-        let o = soot(&a, tmp.path());
-        ok(&o);
-        let printed: toml::Table = toml::from_str(&String::from_utf8_lossy(&o.stdout)).unwrap();
-        printed["study"].clone()
-    };
-    let at_70 = |s: &toml::Value| {
-        s["fast"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["necking"].as_float() == Some(0.7))
-            .cloned()
-            .unwrap()
-    };
+    let study_of = |extra: &[&str]| study_of(extra, tmp.path());
+    let at_70 = |s: &toml::Value| settings_at(s, 0.7).unwrap();
     let default = study_of(&[]);
     let config = |name: &str| root.join("docs/figure8").join(name);
     let alone = study_of(&["--config", config("necking_0.7.toml").to_str().unwrap()]);
