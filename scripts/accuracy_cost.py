@@ -149,6 +149,23 @@ def bound(d):
     mean = d.mean(); sd = d.std(ddof=1) if n > 1 else np.nan
     return mean, abs(mean) + stats.t.ppf(0.975, n - 1) * sd / np.sqrt(n), sd
 
+def paired(r, tb, ta, seeds, means=True):
+    """Into row r, per quantity: the paired differences tb - ta over seeds (mean, sd, 95 % bound, how
+    many below and above zero) and, with `means`, the mean of tb."""
+    for q in ["c", "cx3", "cx2", "rg"]:
+        d = [tb[s][q] - ta[s][q] for s in seeds]
+        mean, b, sd = bound(d)
+        if means:
+            r[f"{q}_mean"] = np.mean([tb[s][q] for s in seeds])
+        r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
+        # A shift the bound cannot resolve may still show in its sign, aggregate by aggregate.
+        r[f"d{q}_below"] = int(sum(x < 0 for x in d)); r[f"d{q}_above"] = int(sum(x > 0 for x in d))
+
+
+def meets(r, n):
+    """Whether every bound of row r is within its threshold, over at least MIN_SEEDS aggregates."""
+    return bool(all(r[f"d{q}_bound95"] <= TH[q] for q in TH)) and n >= MIN_SEEDS
+
 # ---------------------------------------------------------------- settings
 def label(name):
     return name.split("_", 1)[1] if "_" in name else name
@@ -190,14 +207,8 @@ def analyse(F):
                      stop_time_ns_max=np.max([tv[s]["t_stop"] for s in seeds]) * 1e9,
                      wall_s_per_member=np.mean([tv[s]["wall"] for s in seeds]),
                      cpu_s_per_member=np.nanmean([tv[s]["cpu"] for s in seeds]))
-            for q in ["c", "cx3", "cx2", "rg"]:
-                d = [tv[s][q] - reft[s][q] for s in seeds]
-                mean, b, sd = bound(d)
-                r[f"{q}_mean"] = np.mean([tv[s][q] for s in seeds])
-                r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
-                # A shift the bound cannot resolve may still show in its sign, aggregate by aggregate.
-                r[f"d{q}_below"] = int(sum(x < 0 for x in d)); r[f"d{q}_above"] = int(sum(x > 0 for x in d))
-            r["meets"] = bool(all(r[f"d{q}_bound95"] <= TH[q] for q in TH)) and len(seeds) >= MIN_SEEDS
+            paired(r, tv, reft, seeds)
+            r["meets"] = meets(r, len(seeds))
             # Early on the trajectories of one aggregate are still correlated, so a
             # systematic error of the setting shows there with a small sd (full runs only).
             for t_at in EARLY:
@@ -225,15 +236,12 @@ def analyse(F):
                  wall_s_per_member=np.mean([ctl[s]["wall"] for s in seeds]))
         tb = {s: terminal(base[s]) for s in seeds}
         tc = {s: terminal(ctl[s]) for s in seeds}
+        paired(r, tc, tb, seeds, means=False)
+        # The bound an unbiased setting would show with as many aggregates as the reference pairs.
+        n_ref = len(reft)
+        r["n_reference"] = n_ref
         for q in ["c", "cx3", "cx2", "rg"]:
-            d = [tc[s][q] - tb[s][q] for s in seeds]
-            mean, b, sd = bound(d)
-            r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = b
-            r[f"d{q}_below"] = int(sum(x < 0 for x in d)); r[f"d{q}_above"] = int(sum(x > 0 for x in d))
-            # The bound an unbiased setting would show with as many aggregates as the reference pairs.
-            n_ref = len(reft)
-            r["n_reference"] = n_ref
-            r[f"d{q}_unbiased_bound95"] = stats.t.ppf(0.975, n_ref - 1) * sd / np.sqrt(n_ref)
+            r[f"d{q}_unbiased_bound95"] = stats.t.ppf(0.975, n_ref - 1) * r[f"d{q}_sd"] / np.sqrt(n_ref)
         r["meets"] = False
         rows.append(r)
     for f, lab, a_dirs, b_dirs in PAIRS:
@@ -251,13 +259,8 @@ def analyse(F):
                  slow_every=b[seeds[0]]["K"], until_steady=True, n=len(seeds), wide=True,
                  wall_s_per_member=np.mean([b[s]["wall"] for s in seeds]),
                  cpu_s_per_member=np.mean([b[s]["wall"] for s in seeds]))
-        for q in ["c", "cx3", "cx2", "rg"]:
-            d = [tb[s][q] - ta[s][q] for s in seeds]
-            mean, bd, sd = bound(d)
-            r[f"{q}_mean"] = np.mean([tb[s][q] for s in seeds])
-            r[f"d{q}_mean"] = mean; r[f"d{q}_sd"] = sd; r[f"d{q}_bound95"] = bd
-            r[f"d{q}_below"] = int(sum(x < 0 for x in d)); r[f"d{q}_above"] = int(sum(x > 0 for x in d))
-        r["meets"] = bool(all(r[f"d{q}_bound95"] <= TH[q] for q in TH)) and len(seeds) >= MIN_SEEDS
+        paired(r, tb, ta, seeds)
+        r["meets"] = meets(r, len(seeds))
         rows.append(r)
     df = pd.DataFrame(rows)
     if df.empty:
